@@ -1,0 +1,75 @@
+"""The ``cdpr-sym`` command line: a thin layer over the package.
+
+Each subcommand lives in its own module of this package (``cdpr_sym.cli.<name>_cmd``) with two
+functions: ``register(subparsers)`` adds its parser (cheap: no heavy imports) and sets
+``func`` to a ``run(args) -> int`` that does the work. Errors derived from
+:class:`cdpr_sym.errors.CdprError` become a one-line message on stderr and their exit status;
+anything else is an internal error (exit 1), shown without a traceback unless
+``CDPR_SYM_DEBUG=1``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import sys
+
+from cdpr_sym.errors import CdprError
+
+# Subcommand modules, in the order `cdpr-sym --help` lists them.
+COMMAND_MODULES = [
+    "robots_cmd",
+    "show_cmd",
+    "eval_cmd",
+]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Build the argument parser with every registered subcommand."""
+    from cdpr_sym import __version__
+
+    parser = argparse.ArgumentParser(
+        prog="cdpr-sym",
+        description=(
+            "Symbolic modelling, code generation, tension distribution and robust "
+            "neuro-adaptive control (RNAC) of cable-driven parallel robots. ROBOT is a "
+            "built-in robot name (see `cdpr-sym robots`) or a path to a robot TOML file."
+        ),
+        epilog="Exit status: 0 success, 1 internal error, 2 bad input, 3 the answer is 'no'.",
+    )
+    parser.add_argument("--version", action="version", version=f"cdpr-sym {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+    for name in COMMAND_MODULES:
+        importlib.import_module(f"cdpr_sym.cli.{name}").register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``cdpr-sym`` console script; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except CdprError as exc:
+        print(f"cdpr-sym {args.command}: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print("cdpr-sym: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return 0
+    except Exception as exc:  # noqa: BLE001 - the CLI must never show a traceback
+        if os.environ.get("CDPR_SYM_DEBUG") == "1":
+            raise
+        print(
+            f"cdpr-sym {args.command}: internal error: {type(exc).__name__}: {exc} "
+            "(set CDPR_SYM_DEBUG=1 for the traceback)",
+            file=sys.stderr,
+        )
+        return 1
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

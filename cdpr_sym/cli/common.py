@@ -1,0 +1,116 @@
+"""Helpers shared by the subcommands: robot arguments, number lists, JSON and tables."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from typing import Any
+
+import numpy as np
+
+
+def add_robot_argument(parser: argparse.ArgumentParser, *, optional: bool = False) -> None:
+    """Add the positional ROBOT argument (a built-in name or a path to a TOML file)."""
+    kwargs: dict[str, Any] = {"help": "built-in robot name (see `cdpr-sym robots`) or a TOML file"}
+    if optional:
+        kwargs.update(nargs="?", default="ipanema1")
+        kwargs["help"] += " (default: ipanema1)"
+    parser.add_argument("robot", metavar="ROBOT", **kwargs)
+
+
+def add_json_argument(parser: argparse.ArgumentParser) -> None:
+    """Add ``--json``: print exactly one JSON document on stdout."""
+    parser.add_argument(
+        "--json", action="store_true", help="print exactly one JSON document on stdout"
+    )
+
+
+def pose_argument(parser: argparse.ArgumentParser, flag: str, help_text: str) -> None:
+    """Add a six-number pose-like option (``--q X Y Z TH PH PS``)."""
+    parser.add_argument(
+        flag,
+        nargs=6,
+        type=finite_float,
+        metavar=("X", "Y", "Z", "TH", "PH", "PS"),
+        default=None,
+        help=help_text,
+    )
+
+
+def finite_float(text: str) -> float:
+    """argparse type: a finite float (``nan`` and ``inf`` are refused)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return value
+
+
+def positive_float(text: str) -> float:
+    """argparse type: a finite float > 0."""
+    value = finite_float(text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}")
+    return value
+
+
+def positive_int(text: str) -> int:
+    """argparse type: an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
+    return value
+
+
+def to_jsonable(value: Any) -> Any:
+    """Convert numpy arrays (matrices as lists of rows) and scalars to JSON types.
+
+    Non-finite floats become ``null``: JSON has no NaN, and cdpr-sym never prints one silently.
+    """
+    if isinstance(value, dict):
+        return {str(k): to_jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [to_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return to_jsonable(value.tolist())
+    if isinstance(value, (np.bool_, bool)):
+        return bool(value)
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        value = float(value)
+        return value if math.isfinite(value) else None
+    return value
+
+
+def print_json(document: dict[str, Any]) -> None:
+    """Print one JSON document on stdout."""
+    json.dump(to_jsonable(document), sys.stdout, indent=2, allow_nan=False)
+    sys.stdout.write("\n")
+
+
+def format_matrix(name: str, value: np.ndarray, precision: int = 6) -> str:
+    """Format a vector or matrix as a readable, aligned block of text."""
+    arr = np.atleast_2d(np.asarray(value, dtype=float))
+    if np.ndim(value) == 1:
+        arr = arr.reshape(1, -1)
+    cells = [[_fmt(x, precision) for x in row] for row in arr]
+    width = max(len(c) for row in cells for c in row)
+    lines = [f"{name} ({'x'.join(str(s) for s in np.shape(value))}):"]
+    lines += ["  " + " ".join(c.rjust(width) for c in row) for row in cells]
+    return "\n".join(lines)
+
+
+def _fmt(x: float, precision: int) -> str:
+    if not math.isfinite(x):
+        return "undefined"
+    if x == 0:
+        return "0"
+    return f"{x:.{precision}g}"

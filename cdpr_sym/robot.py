@@ -1,0 +1,414 @@
+"""Robot definition files: :class:`RobotSpec`, its validation and the built-in robots.
+
+The format is the TOML of DESIGN.md ("Robot definition file"). Every error names the file,
+the key path (``cables[3].anchor``, cables numbered from 1) and what was expected, and is raised
+as :class:`cdpr_sym.errors.InputError` (exit status 2 on the command line).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import re
+import tomllib
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cdpr_sym.errors import InputError
+
+DEFAULT_ROBOT = "ipanema1"
+NAME_PATTERN = re.compile(r"[a-z][a-z0-9_]*\Z")
+
+_TOP_KEYS = {"name", "description", "gravity", "platform", "limits", "winch", "cables"}
+_PLATFORM_KEYS = {"mass", "com", "inertia", "home"}
+_LIMIT_KEYS = {"fmin", "fmax"}
+_WINCH_KEYS = {"inertia", "damping", "radius"}
+_CABLE_KEYS = {"anchor", "attachment", "fmin", "fmax"}
+
+
+@dataclasses.dataclass(frozen=True)
+class Winch:
+    """Drum of a winch (paper eqs 28-29): inertia N_z [kg m^2], damping C [N m s/rad],
+    radius r [m]; the same for every cable."""
+
+    inertia: float
+    damping: float
+    radius: float
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class RobotSpec:
+    """A validated cable-driven parallel robot.
+
+    Attributes
+    ----------
+    name : str
+        Robot name, ``[a-z][a-z0-9_]*``; also the prefix of generated C symbols.
+    description : str
+        Free text.
+    gravity : numpy.ndarray
+        Gravity vector in the base frame, shape (3,).
+    mass : float
+        Platform mass [kg].
+    com : numpy.ndarray
+        Centre of mass in the platform frame, shape (3,), relative to the reference point c.
+    inertia : numpy.ndarray
+        Inertia tensor about the centre of mass in platform axes, shape (3, 3).
+    home : numpy.ndarray
+        Reference pose q = [x, y, z, theta, phi, psi], shape (6,).
+    anchors : numpy.ndarray
+        Cable anchors a_i in the base frame, shape (m, 3).
+    attachments : numpy.ndarray
+        Cable attachments b_i in the platform frame, shape (m, 3).
+    fmin, fmax : numpy.ndarray
+        Tension limits per cable [N], shape (m,).
+    winch : Winch or None
+        Drum parameters, when the file has a ``[winch]`` table.
+    source : str
+        Where the spec came from (``builtin:NAME`` or a file path), used in messages.
+    """
+
+    name: str
+    description: str
+    gravity: np.ndarray
+    mass: float
+    com: np.ndarray
+    inertia: np.ndarray
+    home: np.ndarray
+    anchors: np.ndarray
+    attachments: np.ndarray
+    fmin: np.ndarray
+    fmax: np.ndarray
+    winch: Winch | None = None
+    source: str = "<memory>"
+
+    @property
+    def num_cables(self) -> int:
+        """Number of cables m."""
+        return int(self.anchors.shape[0])
+
+    def to_dict(self) -> dict[str, Any]:
+        """The spec as a plain dictionary in the TOML file's structure (per-cable limits
+        written out in full)."""
+        doc: dict[str, Any] = {
+            "name": self.name,
+            "description": self.description,
+            "gravity": self.gravity.tolist(),
+            "platform": {
+                "mass": self.mass,
+                "com": self.com.tolist(),
+                "inertia": self.inertia.tolist(),
+                "home": self.home.tolist(),
+            },
+            "limits": {"fmin": float(self.fmin.min()), "fmax": float(self.fmax.max())},
+            "cables": [
+                {
+                    "anchor": a.tolist(),
+                    "attachment": b.tolist(),
+                    "fmin": float(lo),
+                    "fmax": float(hi),
+                }
+                for a, b, lo, hi in zip(
+                    self.anchors, self.attachments, self.fmin, self.fmax, strict=True
+                )
+            ],
+        }
+        if self.winch is not None:
+            doc["winch"] = dataclasses.asdict(self.winch)
+        return doc
+
+    def digest(self) -> str:
+        """SHA-256 of the spec's normalised content (independent of comments, key order and
+        number formatting in the file)."""
+        text = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()
+
+    def replace(self, **changes: Any) -> RobotSpec:
+        """A copy with some fields changed (e.g. a nominal model with a wrong mass)."""
+        return dataclasses.replace(self, **changes)
+
+    def summary(self) -> str:
+        """A human-readable summary: cables, mass, limits, home pose."""
+        lines = [
+            f"{self.name}: {self.description}",
+            f"  source:     {self.source}",
+            f"  cables:     {self.num_cables}",
+            f"  mass:       {self.mass:g} kg, CoM {_vec(self.com)} m (platform frame)",
+            f"  inertia:    {_vec(self.inertia.diagonal())} kg m^2 (diagonal, about the CoM)",
+            f"  gravity:    {_vec(self.gravity)} m/s^2",
+            f"  limits:     fmin {_vec(self.fmin) if np.ptp(self.fmin) else f'{self.fmin[0]:g}'} N,"
+            f" fmax {_vec(self.fmax) if np.ptp(self.fmax) else f'{self.fmax[0]:g}'} N",
+            f"  home pose:  {_vec(self.home)} (x y z [m], theta phi psi [rad])",
+        ]
+        if self.winch is not None:
+            w = self.winch
+            lines.append(
+                f"  winch:      inertia {w.inertia:g} kg m^2, damping {w.damping:g} N m s/rad,"
+                f" radius {w.radius:g} m"
+            )
+        lines.append("  cable  anchor a_i (base frame)            attachment b_i (platform frame)")
+        for i, (a, b) in enumerate(zip(self.anchors, self.attachments, strict=True), start=1):
+            lines.append(f"  {i:5d}  {_vec(a):34s} {_vec(b)}")
+        return "\n".join(lines)
+
+
+def _vec(v: np.ndarray) -> str:
+    return "[" + ", ".join(f"{x:g}" for x in np.ravel(v)) + "]"
+
+
+# ---------------------------------------------------------------------------------------------
+# Built-in robots
+
+
+def builtin_names() -> list[str]:
+    """Names of the built-in robots (``cdpr_sym/robots/*.toml``), sorted."""
+    folder = resources.files("cdpr_sym") / "robots"
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def builtin_path(name: str) -> Path:
+    """Path of a built-in robot's TOML file."""
+    return Path(str(resources.files("cdpr_sym") / "robots" / f"{name}.toml"))
+
+
+def load_robot(ref: str | Path) -> RobotSpec:
+    """Load a robot from a built-in name or a path to a TOML file.
+
+    Parameters
+    ----------
+    ref : str or pathlib.Path
+        ``ipanema1``, ``cogiro``, ... (see :func:`builtin_names`) or a file path.
+
+    Raises
+    ------
+    InputError
+        The name is unknown, the file does not exist or is malformed.
+    """
+    text = str(ref)
+    if isinstance(ref, str) and text in builtin_names() and not Path(text).is_file():
+        path = builtin_path(text)
+        return parse_robot(path.read_text(encoding="utf-8"), source=f"builtin:{text}")
+    path = Path(text)
+    if not path.exists():
+        raise InputError(
+            f"unknown robot {text!r}: neither a built-in robot "
+            f"({', '.join(builtin_names())}) nor an existing file"
+        )
+    if path.is_dir():
+        raise InputError(f"{path}: is a folder, expected a robot TOML file")
+    try:
+        content = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{path}: cannot read the robot file: {exc}") from None
+    return parse_robot(content, source=str(path))
+
+
+def parse_robot(text: str, source: str = "<string>") -> RobotSpec:
+    """Parse and validate the TOML text of a robot definition.
+
+    Parameters
+    ----------
+    text : str
+        The file's content.
+    source : str
+        Name used in error messages (the file path).
+    """
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{source}: not valid TOML: {exc}") from None
+    return _Validator(source).robot(doc)
+
+
+class _Validator:
+    """Walks a parsed TOML document and raises an InputError naming file and key path."""
+
+    def __init__(self, source: str) -> None:
+        self.source = source
+
+    def fail(self, path: str, message: str) -> InputError:
+        return InputError(f"{self.source}: {path}: {message}")
+
+    # -- primitive checks ----------------------------------------------------------------
+
+    def table(self, value: Any, path: str, allowed: set[str], required: set[str]) -> dict:
+        if not isinstance(value, dict):
+            raise self.fail(path, f"expected a table, got {_type_name(value)}")
+        for key in value:
+            if key not in allowed:
+                raise self.fail(
+                    _join(path, key),
+                    f"unknown key (expected one of: {', '.join(sorted(allowed))})",
+                )
+        for key in sorted(required):
+            if key not in value:
+                raise self.fail(_join(path, key), "missing required key")
+        return value
+
+    def number(self, value: Any, path: str) -> float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self.fail(path, f"expected a number, got {_type_name(value)}")
+        if not math.isfinite(value):
+            raise self.fail(path, f"expected a finite number, got {value}")
+        return float(value)
+
+    def vector(self, value: Any, path: str, n: int) -> np.ndarray:
+        if not isinstance(value, list):
+            raise self.fail(path, f"expected {n} numbers, got {_type_name(value)}")
+        if len(value) != n:
+            raise self.fail(path, f"expected {n} numbers, got {len(value)}")
+        return np.array([self.number(v, f"{path}[{i}]") for i, v in enumerate(value)])
+
+    def matrix3(self, value: Any, path: str) -> np.ndarray:
+        if not isinstance(value, list) or len(value) != 3:
+            got = len(value) if isinstance(value, list) else _type_name(value)
+            raise self.fail(path, f"expected a 3x3 matrix (3 rows of 3 numbers), got {got} rows")
+        return np.array([self.vector(row, f"{path}[{i}]", 3) for i, row in enumerate(value)])
+
+    # -- the document ----------------------------------------------------------------------
+
+    def robot(self, doc: dict) -> RobotSpec:
+        self.table(doc, "", _TOP_KEYS, {"name", "platform", "limits", "cables"})
+        name = doc["name"]
+        if not isinstance(name, str):
+            raise self.fail("name", f"expected a string, got {_type_name(name)}")
+        if not NAME_PATTERN.match(name):
+            raise self.fail(
+                "name",
+                f"expected a name matching [a-z][a-z0-9_]* (it is the C symbol prefix), "
+                f"got {name!r}",
+            )
+        description = doc.get("description", "")
+        if not isinstance(description, str):
+            raise self.fail("description", f"expected a string, got {_type_name(description)}")
+        gravity = (
+            self.vector(doc["gravity"], "gravity", 3)
+            if "gravity" in doc
+            else np.array([0.0, 0.0, -9.81])
+        )
+
+        plat = self.table(doc["platform"], "platform", _PLATFORM_KEYS, {"mass", "inertia"})
+        mass = self.number(plat["mass"], "platform.mass")
+        if mass <= 0:
+            raise self.fail("platform.mass", f"expected a mass > 0, got {mass:g}")
+        com = self.vector(plat["com"], "platform.com", 3) if "com" in plat else np.zeros(3)
+        inertia = self.matrix3(plat["inertia"], "platform.inertia")
+        self.check_inertia(inertia)
+        home = (
+            self.vector(plat["home"], "platform.home", 6)
+            if "home" in plat
+            else np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+        )
+
+        lim = self.table(doc["limits"], "limits", _LIMIT_KEYS, _LIMIT_KEYS)
+        fmin = self.number(lim["fmin"], "limits.fmin")
+        fmax = self.number(lim["fmax"], "limits.fmax")
+        self.check_limits(fmin, fmax, "limits")
+
+        winch = None
+        if "winch" in doc:
+            w = self.table(doc["winch"], "winch", _WINCH_KEYS, _WINCH_KEYS)
+            winch = Winch(
+                inertia=self.number(w["inertia"], "winch.inertia"),
+                damping=self.number(w["damping"], "winch.damping"),
+                radius=self.number(w["radius"], "winch.radius"),
+            )
+            if winch.inertia < 0:
+                raise self.fail("winch.inertia", f"expected >= 0, got {winch.inertia:g}")
+            if winch.damping < 0:
+                raise self.fail("winch.damping", f"expected >= 0, got {winch.damping:g}")
+            if winch.radius <= 0:
+                raise self.fail("winch.radius", f"expected a radius > 0, got {winch.radius:g}")
+
+        cables = doc["cables"]
+        if not isinstance(cables, list):
+            raise self.fail("cables", f"expected an array of tables, got {_type_name(cables)}")
+        if len(cables) < 6:
+            raise self.fail(
+                "cables", f"expected at least 6 cables for a 6-DOF platform, got {len(cables)}"
+            )
+        anchors, attachments, fmins, fmaxs = [], [], [], []
+        for i, cable in enumerate(cables, start=1):
+            path = f"cables[{i}]"
+            self.table(cable, path, _CABLE_KEYS, {"anchor", "attachment"})
+            anchors.append(self.vector(cable["anchor"], f"{path}.anchor", 3))
+            attachments.append(self.vector(cable["attachment"], f"{path}.attachment", 3))
+            lo = self.number(cable["fmin"], f"{path}.fmin") if "fmin" in cable else fmin
+            hi = self.number(cable["fmax"], f"{path}.fmax") if "fmax" in cable else fmax
+            self.check_limits(lo, hi, path)
+            fmins.append(lo)
+            fmaxs.append(hi)
+        for i in range(len(cables)):
+            for j in range(i):
+                if np.array_equal(anchors[i], anchors[j]) and np.array_equal(
+                    attachments[i], attachments[j]
+                ):
+                    raise self.fail(
+                        f"cables[{i + 1}]",
+                        f"same anchor and attachment as cables[{j + 1}] (a duplicated cable)",
+                    )
+        return RobotSpec(
+            name=name,
+            description=description,
+            gravity=gravity,
+            mass=mass,
+            com=com,
+            inertia=inertia,
+            home=home,
+            anchors=np.array(anchors),
+            attachments=np.array(attachments),
+            fmin=np.array(fmins),
+            fmax=np.array(fmaxs),
+            winch=winch,
+            source=self.source,
+        )
+
+    def check_limits(self, fmin: float, fmax: float, path: str) -> None:
+        if fmin < 0:
+            raise self.fail(f"{path}.fmin", f"expected fmin >= 0 (cables only pull), got {fmin:g}")
+        if fmin >= fmax:
+            raise self.fail(
+                f"{path}.fmax", f"expected fmax > fmin = {fmin:g}, got fmax = {fmax:g}"
+            )
+
+    def check_inertia(self, inertia: np.ndarray) -> None:
+        path = "platform.inertia"
+        scale = max(float(np.abs(inertia).max()), 1e-300)
+        if np.abs(inertia - inertia.T).max() > 1e-9 * scale:
+            raise self.fail(path, "expected a symmetric matrix (I[i][j] == I[j][i])")
+        eig = np.linalg.eigvalsh(inertia)
+        if eig[0] <= 1e-12 * scale:
+            raise self.fail(
+                path,
+                "expected a positive definite matrix, got principal moments "
+                + _vec(eig),
+            )
+        if eig[0] + eig[1] < eig[2] * (1 - 1e-9):
+            raise self.fail(
+                path,
+                f"principal moments {_vec(eig)} violate the triangle inequality "
+                f"I1 + I2 >= I3 (no rigid body has them)",
+            )
+
+
+def _join(path: str, key: str) -> str:
+    return f"{path}.{key}" if path else key
+
+
+def _type_name(value: Any) -> str:
+    if isinstance(value, bool):
+        return "a boolean"
+    if isinstance(value, str):
+        return f"a string ({value!r})"
+    if isinstance(value, dict):
+        return "a table"
+    if isinstance(value, list):
+        return f"an array of {len(value)}"
+    if isinstance(value, (int, float)):
+        return f"a number ({value})"
+    return type(value).__name__
