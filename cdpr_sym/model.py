@@ -123,9 +123,7 @@ class CdprModel:
             "G": gravity,
             "T": kinetic,
             "V": potential,
-            "qdd": dynamics.forward_dynamics(
-                mass, coriolis_qd, gravity, h_mat, -jac.T, f, w_ext
-            ),
+            "qdd": dynamics.forward_dynamics(mass, coriolis_qd, gravity, h_mat, -jac.T, f, w_ext),
         }
         self.functions: dict[str, ca.Function] = {}
         for name, (inputs, outputs) in SIGNATURES.items():

@@ -372,9 +372,7 @@ class _Validator:
         if fmin < 0:
             raise self.fail(f"{path}.fmin", f"expected fmin >= 0 (cables only pull), got {fmin:g}")
         if fmin >= fmax:
-            raise self.fail(
-                f"{path}.fmax", f"expected fmax > fmin = {fmin:g}, got fmax = {fmax:g}"
-            )
+            raise self.fail(f"{path}.fmax", f"expected fmax > fmin = {fmin:g}, got fmax = {fmax:g}")
 
     def check_inertia(self, inertia: np.ndarray) -> None:
         path = "platform.inertia"
@@ -385,8 +383,7 @@ class _Validator:
         if eig[0] <= 1e-12 * scale:
             raise self.fail(
                 path,
-                "expected a positive definite matrix, got principal moments "
-                + _vec(eig),
+                "expected a positive definite matrix, got principal moments " + _vec(eig),
             )
         if eig[0] + eig[1] < eig[2] * (1 - 1e-9):
             raise self.fail(

@@ -26,9 +26,7 @@ def twist_map(q: ca.SX) -> ca.SX:
     return ca.diagcat(ca.SX.eye(3), euler_rate_matrix(q[3:6]))
 
 
-def kinetic_energy(
-    q: ca.SX, qd: ca.SX, mass: float, com: np.ndarray, inertia: np.ndarray
-) -> ca.SX:
+def kinetic_energy(q: ca.SX, qd: ca.SX, mass: float, com: np.ndarray, inertia: np.ndarray) -> ca.SX:
     """Kinetic energy T(q, q') of the platform (eqs 17-20 with the centre-of-mass offset)."""
     rot = rotation(q[3:6])
     omega = euler_rate_matrix(q[3:6]) @ qd[3:6]

@@ -1,0 +1,60 @@
+"""Shared fixtures: built-in robots, their models, random robots and states."""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import pytest
+
+from cdpr_sym.model import CdprModel
+from cdpr_sym.robot import RobotSpec, builtin_names, load_robot
+
+BUILTIN = builtin_names()
+
+
+@functools.cache
+def model_of(name: str) -> CdprModel:
+    """The CdprModel of a built-in robot, built once per test session."""
+    return CdprModel(load_robot(name))
+
+
+def random_robot(m: int, seed: int = 0, com_offset: bool = True) -> RobotSpec:
+    """A random but valid robot with m cables: anchors on a 4 m box, a general inertia."""
+    rng = np.random.default_rng(seed)
+    anchors = rng.uniform([-3, -3, 0], [3, 3, 4], size=(m, 3))
+    attachments = rng.uniform(-0.3, 0.3, size=(m, 3))
+    a = rng.normal(size=(3, 3))
+    rot, _ = np.linalg.qr(a)
+    inertia = rot @ np.diag(rng.uniform(1.0, 2.0, 3)) @ rot.T
+    return RobotSpec(
+        name=f"random{m}",
+        description="random test robot",
+        gravity=np.array([0.0, 0.0, -9.81]),
+        mass=float(rng.uniform(5, 50)),
+        com=rng.uniform(-0.2, 0.2, 3) if com_offset else np.zeros(3),
+        inertia=0.5 * (inertia + inertia.T),
+        home=np.array([0.0, 0.0, 2.0, 0.0, 0.0, 0.0]),
+        anchors=anchors,
+        attachments=attachments,
+        fmin=np.full(m, 10.0),
+        fmax=np.full(m, 1000.0),
+    )
+
+
+def random_states(
+    model: CdprModel, n: int, seed: int = 0, box: float = 0.3, angle: float = 0.4
+) -> tuple[np.ndarray, np.ndarray]:
+    """n random poses in a box around home (angles within +-angle rad) and random rates."""
+    rng = np.random.default_rng(seed)
+    q = model.spec.home + np.hstack(
+        [rng.uniform(-box, box, (n, 3)), rng.uniform(-angle, angle, (n, 3))]
+    )
+    qd = rng.normal(scale=0.5, size=(n, 6))
+    return q, qd
+
+
+@pytest.fixture(params=BUILTIN)
+def builtin_model(request: pytest.FixtureRequest) -> CdprModel:
+    """Each built-in robot's model."""
+    return model_of(request.param)
