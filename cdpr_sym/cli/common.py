@@ -114,3 +114,53 @@ def _fmt(x: float, precision: int) -> str:
     if x == 0:
         return "0"
     return f"{x:.{precision}g}"
+
+
+class ProgressBar:
+    """A progress bar on stderr for work that takes seconds.
+
+    It stays silent for the first ``delay`` seconds (quick runs print nothing), redraws in
+    place on a terminal, and on a non-terminal stderr prints one line per 10 % at most.
+
+    Parameters
+    ----------
+    label : str
+        What is being done ("simulating", "workspace").
+    delay : float
+        Seconds before the bar first appears.
+    """
+
+    def __init__(self, label: str, delay: float = 1.0, stream=None) -> None:
+        import time
+
+        self.label = label
+        self.delay = delay
+        self.stream = stream if stream is not None else sys.stderr
+        self._clock = time.perf_counter
+        self._start = self._clock()
+        self._shown = False
+        self._last_decile = -1
+        self._tty = bool(getattr(self.stream, "isatty", lambda: False)())
+
+    def __call__(self, fraction: float) -> None:
+        """Report the fraction done, in [0, 1]."""
+        elapsed = self._clock() - self._start
+        if elapsed < self.delay and fraction < 1.0:
+            return
+        if not self._shown and fraction >= 1.0 and elapsed < self.delay:
+            return
+        self._shown = True
+        fraction = min(max(fraction, 0.0), 1.0)
+        if self._tty:
+            filled = int(30 * fraction)
+            bar = "#" * filled + "-" * (30 - filled)
+            end = "\n" if fraction >= 1.0 else ""
+            text = f"\r{self.label} [{bar}] {100 * fraction:5.1f}% {elapsed:6.1f} s{end}"
+            self.stream.write(text)
+            self.stream.flush()
+            return
+        decile = int(10 * fraction)
+        if decile > self._last_decile:
+            self._last_decile = decile
+            self.stream.write(f"{self.label}: {100 * fraction:3.0f}% ({elapsed:.1f} s)\n")
+            self.stream.flush()
