@@ -1,0 +1,41 @@
+"""Independent cross-checks of the cdpr-sym model (issue 3, DESIGN.md "Verification strategy").
+
+Modules:
+
+- :mod:`verification.frames` - plain-numpy R, P, P', quaternions (fed to the engines);
+- :mod:`verification.sympy_model` - an independent SymPy derivation of R, P, J rows, M, C q', G;
+- :mod:`verification.pinocchio_model` - the platform in Pinocchio (Translation + SphericalZYX);
+- :mod:`verification.mujoco_model` - the whole robot in MuJoCo (free body, spatial tendons);
+- :mod:`verification.identities` - finite-difference and identity checks;
+- :mod:`verification.checks` - the runner behind ``cdpr-sym verify``.
+
+Example
+-------
+>>> from cdpr_sym.robot import load_robot
+>>> from verification import run_checks
+>>> report = run_checks(load_robot("ipanema1"), poses=2)
+>>> report.passed
+True
+"""
+
+from __future__ import annotations
+
+from verification.checks import (
+    CHECKS,
+    REFERENCES,
+    CheckResult,
+    VerificationReport,
+    perturbed_model,
+    run_checks,
+    sample_states,
+)
+
+__all__ = [
+    "CHECKS",
+    "REFERENCES",
+    "CheckResult",
+    "VerificationReport",
+    "perturbed_model",
+    "run_checks",
+    "sample_states",
+]
