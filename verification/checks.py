@@ -511,7 +511,7 @@ def run_checks(
     poses: int = DEFAULT_POSES,
     seed: int = 0,
     references: Sequence[str] | None = None,
-    progress: Callable[[str], None] | None = None,
+    progress: Callable[[int, int, str], None] | None = None,
 ) -> VerificationReport:
     """Run every check (or those of some references) on one robot.
 
@@ -529,7 +529,8 @@ def run_checks(
     references : sequence of str, optional
         Only the checks of these references (default: all of :data:`REFERENCES`).
     progress : callable, optional
-        Called with a short message before each check.
+        Called as ``progress(done, total, name)`` before each check, and with
+        ``done == total`` at the end.
 
     Returns
     -------
@@ -545,11 +546,10 @@ def run_checks(
         model = CdprModel(spec)
     ctx = Context(spec, model, sample_states(spec, poses, seed))
     report = VerificationReport(robot=spec.name, poses=poses, seed=seed)
-    for check in CHECKS:
-        if check.reference not in wanted:
-            continue
+    selected = [c for c in CHECKS if c.reference in wanted]
+    for done, check in enumerate(selected):
         if progress is not None:
-            progress(f"{check.reference}: {check.name}")
+            progress(done, len(selected), check.name)
         try:
             err = float(check.compute(ctx))
         except EngineUnavailable as exc:
@@ -572,6 +572,8 @@ def run_checks(
                 check.name, check.reference, err, check.tolerance, passed, check.description
             )
         )
+    if progress is not None:
+        progress(len(selected), len(selected), "done")
     return report
 
 

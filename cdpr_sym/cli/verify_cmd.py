@@ -9,10 +9,15 @@ from __future__ import annotations
 
 import argparse
 import sys
-import threading
 from typing import Any
 
-from cdpr_sym.cli.common import add_json_argument, add_robot_argument, positive_int, print_json
+from cdpr_sym.cli.common import (
+    ProgressBar,
+    add_json_argument,
+    add_robot_argument,
+    positive_int,
+    print_json,
+)
 
 DEFAULT_POSES = 4  # keep in step with verification.checks.DEFAULT_POSES (cheap import here)
 MAX_POSES = 100_000
@@ -61,37 +66,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-class _Progress:
-    """Prints the current stage on stderr once the run has taken more than a second."""
-
-    def __init__(self, delay: float = 1.0) -> None:
-        self.stage = "building the model"
-        self.showing = False
-        self.lock = threading.Lock()
-        self.timer = threading.Timer(delay, self._start)
-        self.timer.daemon = True
-        self.timer.start()
-
-    def _start(self) -> None:
-        with self.lock:
-            self.showing = True
-            print(f"cdpr-sym verify: {self._label(self.stage)} ...", file=sys.stderr, flush=True)
-
-    @staticmethod
-    def _label(stage: str) -> str:
-        ref = stage.split(":")[0]
-        return stage if ref == stage else f"{ref} checks"
-
-    def __call__(self, stage: str) -> None:
-        with self.lock:
-            if self.showing and self._label(stage) != self._label(self.stage):
-                print(f"cdpr-sym verify: {self._label(stage)} ...", file=sys.stderr, flush=True)
-            self.stage = stage
-
-    def stop(self) -> None:
-        self.timer.cancel()
-
-
 def _fmt(value: float | None) -> str:
     return "-" if value is None else f"{value:.2e}"
 
@@ -113,13 +87,12 @@ def run(args: argparse.Namespace) -> int:
     from cdpr_sym.robot import load_robot
 
     spec = load_robot(args.robot)
-    progress = _Progress()
-    try:
-        from verification.checks import run_checks
+    from verification.checks import run_checks
 
-        report = run_checks(spec, poses=args.poses, seed=args.seed, progress=progress)
-    finally:
-        progress.stop()
+    bar = ProgressBar(f"cdpr-sym verify {spec.name}")
+    report = run_checks(
+        spec, poses=args.poses, seed=args.seed, progress=lambda done, total, _: bar(done / total)
+    )
 
     if args.json:
         print_json(report.to_dict())
