@@ -22,6 +22,7 @@ COMMAND_MODULES = [
     "robots_cmd",
     "show_cmd",
     "eval_cmd",
+    "hinf_cmd",
     "verify_cmd",
 ]
 

@@ -1,0 +1,210 @@
+"""``cdpr-sym hinf``: the H-infinity design check of the RNAC (paper eqs 49, 54, 59, 60)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from cdpr_sym.cli.common import add_json_argument, finite_float, format_matrix, print_json
+
+# Kept here (not imported from cdpr_sym.robust) so that registering the parser stays cheap.
+_PAPER = {"k1": 0.6, "k2": 1.6, "kappa": 0.1, "rho2": 0.1}
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``hinf`` subcommand."""
+    p = sub.add_parser(
+        "hinf",
+        help="check an H-infinity design: Riccati equation (60), LMI, rho_min, audit of a P",
+        description=(
+            "Check the H-infinity condition of the robust neuro-adaptive controller. For the "
+            "error dynamics A_m = [[0, 1], [-k1, -k2]], B_m = [0, 1]^T (eq 54) it solves the "
+            "Riccati-like equation (60) P A_m + A_m^T P + Q - (2/kappa - 1/rho^2) "
+            "P B_m B_m^T P = 0 for the stabilising P > 0 (Hamiltonian stable subspace, every "
+            "answer verified), cross-checks it with an LMI (cvxpy + Clarabel), reports the "
+            "paper's sufficient condition 2 rho^2 >= kappa and the exact smallest attenuation "
+            "level rho_min, and audits a given P. Without options it checks the paper's "
+            "design (k1 = 0.6, k2 = 1.6, kappa = rho^2 = 0.1, Q = I)."
+        ),
+        epilog=(
+            "Exit status: 0 the design holds (A_m Hurwitz, Q positive definite, (60) has a "
+            "stabilising P > 0, and the --P given, if any, satisfies (60)); 3 it does not; "
+            "2 bad input (kappa <= 0, rho2 <= 0, a --Q or --P without 4 numbers, an "
+            "asymmetric Q)."
+        ),
+    )
+    p.add_argument(
+        "--k1",
+        type=finite_float,
+        default=_PAPER["k1"],
+        help="gain k1 of u_CP (eq 52); A_m is Hurwitz iff k1 > 0 and k2 > 0 (default: 0.6)",
+    )
+    p.add_argument(
+        "--k2", type=finite_float, default=_PAPER["k2"], help="gain k2 of u_CP (default: 1.6)"
+    )
+    p.add_argument(
+        "--kappa",
+        type=finite_float,
+        default=_PAPER["kappa"],
+        help="weight kappa > 0 of u_R = (1/kappa) B_m^T P e (eq 59) (default: 0.1)",
+    )
+    p.add_argument(
+        "--rho2",
+        type=finite_float,
+        default=_PAPER["rho2"],
+        metavar="RHO2",
+        help="squared attenuation level rho^2 > 0 of the bound (49) (default: 0.1)",
+    )
+    p.add_argument(
+        "--Q",
+        nargs=4,
+        type=finite_float,
+        metavar=("Q11", "Q12", "Q21", "Q22"),
+        default=None,
+        help="symmetric weighting matrix Q of (49) and (60), row by row (default: identity)",
+    )
+    p.add_argument(
+        "--P",
+        nargs=4,
+        type=finite_float,
+        metavar=("P11", "P12", "P21", "P22"),
+        default=None,
+        help=(
+            "a P to audit (e.g. from a paper), row by row: residual of (60), symmetry, "
+            "definiteness, the Q it implies, and whether it satisfies (60)"
+        ),
+    )
+    p.add_argument(
+        "--rtol",
+        type=finite_float,
+        default=1e-6,
+        help="relative residual tolerance of the --P audit (default: 1e-6)",
+    )
+    p.add_argument(
+        "--plot",
+        metavar="FILE",
+        default=None,
+        help=(
+            "also draw the (kappa, rho^2) map for these k1, k2, Q: where (60) is solvable, "
+            "the line 2 rho^2 = kappa and the exact boundary rho_min^2(kappa), with the "
+            "checked design marked (format from the suffix, e.g. .png; takes a few seconds)"
+        ),
+    )
+    add_json_argument(p)
+    p.set_defaults(func=run)
+
+
+def _vec(values) -> str:
+    parts = []
+    for v in values:
+        v = complex(v)
+        if abs(v.imag) > 1e-14 * max(1.0, abs(v)):
+            parts.append(f"{v.real:.6g}{v.imag:+.6g}j")
+        else:
+            parts.append(f"{v.real:.6g}")
+    return ", ".join(parts)
+
+
+def _indent(text: str, pad: str = "    ") -> str:
+    return "\n".join(pad + line for line in text.splitlines())
+
+
+def format_design(d) -> str:
+    """Readable text of a :class:`cdpr_sym.robust.design.HinfDesign`."""
+    yes = {True: "yes", False: "no", None: "n/a"}
+    out = [
+        f"H-infinity design check (eqs 54, 59, 60): k1 = {d.k1:g}, k2 = {d.k2:g}, "
+        f"kappa = {d.kappa:g}, rho^2 = {d.rho2:g} (rho = {d.rho2**0.5:.6g})",
+        _indent(format_matrix("Q", d.Q), "  "),
+        f"  beta = 2/kappa - 1/rho^2 = {d.beta:.6g}",
+        f"  A_m Hurwitz: {yes[d.am_hurwitz]} (eigenvalues {_vec(d.am_eigenvalues)})",
+        f"  Q positive definite: {yes[d.q_positive_definite]} "
+        f"(eigenvalues {_vec(d.q_eigenvalues)})",
+        f"  paper's condition 2 rho^2 >= kappa: {'holds' if d.condition_holds else 'fails'} "
+        f"(margin 2 rho^2 - kappa = {d.condition_margin:.6g}; sufficient, not necessary)",
+    ]
+    r = d.riccati
+    if r.solvable:
+        out += [
+            "  Riccati equation (60), Hamiltonian stable subspace: solvable",
+            _indent(format_matrix("P", r.P), "    "),
+            f"    residual norm {r.residual_norm:.3g} (relative {r.relative_residual:.3g}), "
+            f"eigenvalues of P {_vec(r.P_eigenvalues)}",
+            f"    A_m - beta B_m B_m^T P eigenvalues {_vec(r.closed_loop_eigenvalues)}",
+        ]
+    else:
+        out.append(f"  Riccati equation (60): not solvable: {r.reason}")
+    lm = d.lmi
+    if lm is not None:
+        line = f"  LMI ({lm.form} form, cvxpy + {lm.solver}): feasible {yes[lm.feasible]}"
+        if lm.feasible and r.solvable:
+            import numpy as np
+
+            diff = np.linalg.norm(lm.P - r.P) / np.linalg.norm(r.P)
+            line += f"; |P_lmi - P|/|P| = {diff:.2g}"
+        out.append(line + f" ({lm.status})")
+    rho = d.rho_min
+    if rho is not None:
+        line = f"  rho_min = {rho.rho_min:.8g} (rho^2_min = {rho.rho2_min:.8g}) by {rho.method}"
+        b = d.rho_bisection
+        if rho.method == "sdp" and b is not None and b.rho2_min is not None:
+            line += f"; Hamiltonian bisection: rho^2_min = {b.rho2_min:.8g}"
+        out.append(line)
+        out.append(
+            f"    solvable for every rho^2 > {rho.rho2_min:.6g}; the paper's condition asks "
+            f"rho^2 >= {d.kappa / 2:.6g}"
+        )
+        if not d.am_hurwitz:
+            out.append("    (A_m is not Hurwitz: a P > 0 exists only for beta > 0)")
+        elif rho.hinf_norm is not None:
+            out.append(f"    ||Q^1/2 (sI - A_m)^-1 B_m||_inf = {rho.hinf_norm:.8g}")
+    elif d.q_positive_definite is False:
+        out.append("  rho_min: not defined (Q is not positive definite)")
+    g = d.given_P
+    if g is not None:
+        out += [
+            "  given P:",
+            _indent(format_matrix("P", g.P), "    "),
+            _indent(format_matrix("residual of (60)", g.residual), "    "),
+            f"    residual norm {g.residual_norm:.6g} (relative {g.relative_residual:.3g}, "
+            f"tolerance {g.rtol:g})",
+            f"    symmetric: {yes[g.symmetric]}; positive definite: {yes[g.positive_definite]} "
+            f"(eigenvalues {_vec(g.P_eigenvalues)})",
+            _indent(format_matrix("Q implied by this P through (60)", g.implied_Q), "    "),
+            f"    implied Q positive definite: {yes[g.implied_Q_positive_definite]} "
+            f"(eigenvalues {_vec(g.implied_Q_eigenvalues)})",
+            f"    satisfies (60): {yes[g.satisfies]}",
+        ]
+    for note in d.notes:
+        out.append(f"  note: {note}")
+    if d.holds:
+        out.append("verdict: the design holds")
+    else:
+        out.append("verdict: the design does not hold:")
+        out += [f"  - {reason}" for reason in d.reasons]
+    return "\n".join(out)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Check the design, print JSON or text, optionally draw the map; return the exit status."""
+    from cdpr_sym.robust.design import check_design
+
+    design = check_design(args.k1, args.k2, args.kappa, args.rho2, args.Q, P=args.P, rtol=args.rtol)
+    if args.plot is not None:
+        from cdpr_sym.cli.common import ProgressBar
+        from cdpr_sym.robust.region import plot_region
+
+        path = plot_region(
+            args.plot,
+            design.k1,
+            design.k2,
+            design.Q,
+            point=(design.kappa, design.rho2),
+            progress=ProgressBar("hinf map"),
+        )
+        print(f"cdpr-sym hinf: wrote {path}", file=sys.stderr)
+    if args.json:
+        print_json(design.to_dict())
+    else:
+        print(format_design(design))
+    return 0 if design.holds else 3
