@@ -24,6 +24,10 @@ COMMAND_MODULES = [
     "eval_cmd",
     "hinf_cmd",
     "verify_cmd",
+    "codegen_cmd",
+    "simulate_cmd",
+    "tension_cmd",
+    "workspace_cmd",
 ]
 
 

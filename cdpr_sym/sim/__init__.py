@@ -1,0 +1,1 @@
+"""Closed-loop simulation of a CDPR: plant, scenarios and the simulation loop."""

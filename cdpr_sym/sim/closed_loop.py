@@ -1,0 +1,245 @@
+"""The closed loop: controller -> wrench -> tensions within [fmin, fmax] -> plant (RK4).
+
+One control period dt (default 1 ms, zero-order hold):
+
+1. measure q (plus seeded Gaussian noise of standard deviation ``noise`` on q; q' exact);
+2. the controller's commanded generalised force Q_cmd from the measured state;
+3. the wrench the cables must supply, w_c = H^-T Q_cmd (DESIGN.md);
+4. tensions with W f = w_c inside [fmin, fmax] (the tension module's solver); where none
+   exist, the closest feasible tensions (least squares on W f - w_c within the bounds) and the
+   step counts as saturated; tensions outside [fmin, fmax] are never applied;
+5. one RK4 step of the true dynamics under those tensions.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cdpr_sym.control import CONTROLLERS, RNACGains, build_law
+from cdpr_sym.errors import InputError
+from cdpr_sym.model import CdprModel
+from cdpr_sym.robot import RobotSpec
+from cdpr_sym.sim.buffered import BufferedFunction
+from cdpr_sym.sim.plant import Plant
+from cdpr_sym.sim.scenarios import Scenario
+from cdpr_sym.sim.tension_stage import TensionStage
+
+__all__ = ["CONTROLLERS", "SimulationResult", "nominal_spec", "simulate"]
+
+MISMATCH_DIRECTION = np.ones(3) / np.sqrt(3.0)
+
+
+def nominal_spec(spec: RobotSpec, mismatch: float) -> RobotSpec:
+    """The controller's model: mass and inertia scaled by 1 + D, CoM moved by D times the
+    platform's size (the largest |b_i|) along (1, 1, 1)/sqrt(3)."""
+    size = float(np.max(np.linalg.norm(spec.attachments, axis=1)))
+    return spec.replace(
+        mass=spec.mass * (1 + mismatch),
+        inertia=spec.inertia * (1 + mismatch),
+        com=spec.com + mismatch * size * MISMATCH_DIRECTION,
+    )
+
+
+@dataclass
+class SimulationResult:
+    """Logged signals and summary figures of one closed-loop run.
+
+    Attributes
+    ----------
+    t : numpy.ndarray
+        Times of the samples, shape (N + 1,), from 0 to the duration.
+    q_ref, q : numpy.ndarray
+        Desired and actual poses, shape (N + 1, 6).
+    tensions : numpy.ndarray
+        Applied tensions during each period, shape (N, m).
+    saturated : numpy.ndarray
+        Whether each period's wrench was outside the feasible set, shape (N,).
+    weights : numpy.ndarray or None
+        RBF weights after each period, shape (N, 6, l) (RNAC only).
+    wall_seconds : float
+        Wall time of the loop.
+    """
+
+    robot: str
+    controller: str
+    scenario: str
+    dt: float
+    t: np.ndarray
+    q_ref: np.ndarray
+    q: np.ndarray
+    tensions: np.ndarray
+    saturated: np.ndarray
+    fmin: np.ndarray
+    fmax: np.ndarray
+    weights: np.ndarray | None = None
+    wall_seconds: float = 0.0
+    options: dict = field(default_factory=dict)
+
+    @property
+    def errors(self) -> np.ndarray:
+        """q_m - q at every sample, shape (N + 1, 6)."""
+        return self.q_ref - self.q
+
+    def summary(self) -> dict:
+        """The figures of ``cdpr-sym simulate --json``."""
+        err = self.errors
+        duration = float(self.t[-1])
+        steps = len(self.saturated)
+        return {
+            "robot": self.robot,
+            "controller": self.controller,
+            "scenario": self.scenario,
+            "duration": duration,
+            "dt": self.dt,
+            "rms_error": np.sqrt(np.mean(err**2, axis=0)),
+            "max_error": np.max(np.abs(err), axis=0),
+            "final_error": np.abs(err[-1]),
+            "tension_min": float(self.tensions.min()),
+            "tension_max": float(self.tensions.max()),
+            "saturated_steps": int(self.saturated.sum()),
+            "steps": steps,
+            "wall_seconds": self.wall_seconds,
+            "realtime_factor": duration / self.wall_seconds if self.wall_seconds > 0 else None,
+        }
+
+
+def simulate(
+    spec: RobotSpec,
+    controller: str,
+    scenario: Scenario,
+    *,
+    P: np.ndarray,
+    gains: RNACGains | None = None,
+    duration: float | None = None,
+    dt: float = 1e-3,
+    mismatch: float = 0.0,
+    winch: bool = False,
+    noise: float = 0.0,
+    seed: int = 0,
+    model: str = "nominal",
+    rbf_input: str = "error",
+    progress: Callable[[float], None] | None = None,
+    exact_model: CdprModel | None = None,
+) -> SimulationResult:
+    """Run one closed-loop simulation.
+
+    Parameters
+    ----------
+    spec : RobotSpec
+        The true robot (the plant).
+    controller : str
+        ``rnac``, ``pd``, ``ctc`` or ``rnac-frozen``.
+    scenario : Scenario
+        The reference trajectory.
+    P : numpy.ndarray
+        Solution of eq (60) for the gains (see :func:`cdpr_sym.robust`).
+    gains : RNACGains, optional
+        Design values (default: the paper's).
+    duration : float, optional
+        Simulated time [s] (default: the scenario's).
+    dt : float
+        Control period and RK4 step [s].
+    mismatch : float
+        D: the controller's model has mass and inertia times 1 + D and a CoM moved by D times
+        the platform's size.
+    winch : bool
+        Drum inertia and damping act in the plant (uncompensated).
+    noise : float
+        Standard deviation of the measurement noise on q.
+    seed : int
+        Seed of the noise and of the initial network weights.
+    model : {"nominal", "none"}
+        ``none`` drops the model from the RNAC (Q_cmd = M_nom u, M_nom constant diagonal).
+    rbf_input : {"error", "state"}
+        The network's input (eq 53: the error).
+    progress : callable, optional
+        Called with the fraction done, about a hundred times.
+    exact_model : CdprModel, optional
+        The true model if already built.
+    """
+    gains = gains or RNACGains()
+    duration = scenario.duration if duration is None else duration
+    steps = int(round(duration / dt))
+    if steps < 1:
+        raise InputError(f"duration {duration} s is shorter than one period dt = {dt} s")
+    exact = exact_model or CdprModel(spec)
+    nominal = CdprModel(nominal_spec(spec, mismatch)) if mismatch else exact
+    law = build_law(
+        controller, nominal, exact, gains, P, model=model, rbf_input=rbf_input, seed=seed
+    )
+    ctrl = BufferedFunction(law.function)
+    plant = BufferedFunction(Plant(exact, winch=winch).step_function)
+    tension = TensionStage(spec)
+    rng = np.random.default_rng(seed + 1)
+
+    m = spec.num_cables
+    t_log = np.arange(steps + 1) * dt
+    q_log = np.empty((steps + 1, 6))
+    ref_log = np.empty((steps + 1, 6))
+    f_log = np.empty((steps, m))
+    sat_log = np.zeros(steps, dtype=bool)
+    w_log = np.empty((steps, 6, gains.neurons)) if law.rnac is not None else None
+    n_weights = 6 * gains.neurons
+
+    c_q, c_qd, c_ref, c_refd, c_refdd, c_theta, c_dt = ctrl.inputs
+    c_wrench, c_w, c_theta_next = ctrl.outputs
+    p_x, p_f, p_dt = plant.inputs
+    (p_next,) = plant.outputs
+    c_theta[:, 0] = law.theta0
+    c_dt[...] = dt
+    p_dt[...] = dt
+    x = np.hstack([spec.home, np.zeros(6)])
+    every = max(steps // 100, 1)
+    start = time.perf_counter()
+    for k in range(steps):
+        t = k * dt
+        ref = scenario.reference(t)
+        q_log[k], ref_log[k] = x[:6], ref[0]
+        c_q[:, 0] = x[:6] + rng.normal(scale=noise, size=6) if noise else x[:6]
+        c_qd[:, 0] = x[6:]
+        c_ref[:, 0], c_refd[:, 0], c_refdd[:, 0] = ref
+        ctrl()
+        c_theta[...] = c_theta_next
+        f, saturated = tension(c_w, c_wrench[:, 0])
+        f_log[k], sat_log[k] = f, saturated
+        if w_log is not None:
+            w_log[k] = c_theta[:n_weights, 0].reshape(6, -1)
+        p_x[:, 0] = x
+        p_f[:, 0] = f
+        plant()
+        x = p_next[:, 0].copy()
+        if not np.all(np.isfinite(x)):
+            raise FloatingPointError(f"the simulated state diverged at t = {t + dt:.3f} s")
+        if progress is not None and k % every == 0:
+            progress(k / steps)
+    wall = time.perf_counter() - start
+    q_log[steps], ref_log[steps] = x[:6], scenario.reference(steps * dt)[0]
+    if progress is not None:
+        progress(1.0)
+    return SimulationResult(
+        robot=spec.name,
+        controller=controller,
+        scenario=scenario.name,
+        dt=dt,
+        t=t_log,
+        q_ref=ref_log,
+        q=q_log,
+        tensions=f_log,
+        saturated=sat_log,
+        fmin=spec.fmin,
+        fmax=spec.fmax,
+        weights=w_log,
+        wall_seconds=wall,
+        options={
+            "mismatch": mismatch,
+            "winch": winch,
+            "noise": noise,
+            "seed": seed,
+            "model": model,
+            "rbf_input": rbf_input,
+        },
+    )

@@ -1,0 +1,120 @@
+"""Files of ``cdpr-sym simulate --out DIR``: CSV logs and PNG figures (as the paper's
+Figs 6-13)."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+
+from cdpr_sym.sim.closed_loop import SimulationResult
+
+COORDINATES = ["x", "y", "z", "theta", "phi", "psi"]
+UNITS = ["m", "m", "m", "rad", "rad", "rad"]
+WEIGHT_LOG_PERIOD = 0.01  # s between rows of weights.csv
+
+
+def write_outputs(result: SimulationResult, folder: Path) -> list[Path]:
+    """Write trajectory.csv, tensions.csv, weights.csv (RNAC) and the figures into folder.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written.
+    """
+    folder.mkdir(parents=True, exist_ok=True)
+    files = [
+        _trajectory_csv(result, folder / "trajectory.csv"),
+        _tensions_csv(result, folder / "tensions.csv"),
+    ]
+    if result.weights is not None:
+        files.append(_weights_csv(result, folder / "weights.csv"))
+    files += plot_result(result, folder)
+    return files
+
+
+def _write(path: Path, header: list[str], rows: np.ndarray) -> Path:
+    with path.open("w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(header)
+        writer.writerows([f"{v:.10g}" for v in row] for row in rows)
+    return path
+
+
+def _trajectory_csv(result: SimulationResult, path: Path) -> Path:
+    header = ["t"] + [f"{c}_ref" for c in COORDINATES] + COORDINATES
+    return _write(path, header, np.column_stack([result.t, result.q_ref, result.q]))
+
+
+def _tensions_csv(result: SimulationResult, path: Path) -> Path:
+    m = result.tensions.shape[1]
+    header = ["t"] + [f"f{i}" for i in range(1, m + 1)] + ["saturated"]
+    rows = np.column_stack([result.t[:-1], result.tensions, result.saturated.astype(float)])
+    return _write(path, header, rows)
+
+
+def _weights_csv(result: SimulationResult, path: Path) -> Path:
+    assert result.weights is not None
+    stride = max(int(round(WEIGHT_LOG_PERIOD / result.dt)), 1)
+    w = result.weights[::stride]
+    loops, neurons = w.shape[1], w.shape[2]
+    header = ["t"] + [f"w_{c}_{k}" for c in COORDINATES[:loops] for k in range(1, neurons + 1)]
+    rows = np.column_stack([result.t[:-1:stride][: len(w)], w.reshape(len(w), -1)])
+    return _write(path, header, rows)
+
+
+def plot_result(result: SimulationResult, folder: Path) -> list[Path]:
+    """Desired vs actual per coordinate (Figs 6-11), tracking errors, and the tensions with
+    their limits (Fig 13)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    files = []
+    fig, axes = plt.subplots(3, 2, figsize=(10, 8), sharex=True)
+    for j, ax in enumerate(axes.T.ravel()):
+        ax.plot(result.t, result.q_ref[:, j], "k--", lw=1.2, label="desired")
+        ax.plot(result.t, result.q[:, j], "C0", lw=1.2, label="actual")
+        ax.set_ylabel(f"{COORDINATES[j]} [{UNITS[j]}]")
+        ax.grid(alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("t [s]")
+    axes[0, 0].legend(loc="best")
+    fig.suptitle(f"{result.robot}: {result.controller} on {result.scenario}")
+    fig.tight_layout()
+    files.append(folder / "tracking.png")
+    fig.savefig(files[-1], dpi=110)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(10, 4))
+    err = result.errors
+    for j in range(6):
+        ax.plot(result.t, err[:, j], lw=1, label=f"{COORDINATES[j]} [{UNITS[j]}]")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("error q_m - q")
+    ax.grid(alpha=0.3)
+    ax.legend(ncol=3, fontsize=8)
+    ax.set_title(f"{result.robot}: tracking errors of {result.controller} on {result.scenario}")
+    fig.tight_layout()
+    files.append(folder / "errors.png")
+    fig.savefig(files[-1], dpi=110)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(10, 4))
+    t = result.t[:-1]
+    for i in range(result.tensions.shape[1]):
+        ax.plot(t, result.tensions[:, i], lw=1, label=f"f{i + 1}")
+    ax.axhline(float(result.fmin.min()), color="r", ls=":", label="fmin")
+    ax.axhline(float(result.fmax.max()), color="r", ls="--", label="fmax")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("tension [N]")
+    ax.grid(alpha=0.3)
+    ax.legend(ncol=5, fontsize=8)
+    ax.set_title(f"{result.robot}: cable tensions ({result.controller}, {result.scenario})")
+    fig.tight_layout()
+    files.append(folder / "tensions.png")
+    fig.savefig(files[-1], dpi=110)
+    plt.close(fig)
+    return files
