@@ -1,0 +1,183 @@
+"""``cdpr-sym tension``: tension distribution at one state or along a trajectory CSV."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from cdpr_sym.cli.common import add_json_argument, add_robot_argument, pose_argument
+from cdpr_sym.errors import InputError
+
+OBJECTIVE_CHOICES = ("midpoint", "min-norm")
+METHOD_CHOICES = ("fast", "reference")
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``tension`` subcommand."""
+    parser = subparsers.add_parser(
+        "tension",
+        help="cable tensions at a state or along a trajectory (exit 3 when infeasible)",
+        description=(
+            "Tensions f with W(q) f = w_c, fmin <= f <= fmax, where "
+            "w_c = H^-T (M q'' + C q' + G) - w_ext (paper eqs 11-15), minimising the "
+            "objective. One state (--q, default the robot's home pose) or every sample of "
+            "--trajectory IN.csv (header t,x,y,z,theta,phi,psi and optionally xd..psid, "
+            "xdd..psidd; missing derivatives by second-order finite differences) written to "
+            "--out OUT.csv (t,status,f1..fm,residual)."
+        ),
+        epilog="Exit status: 0 optimal, 2 bad input, 3 infeasible or singular (reason on stderr).",
+    )
+    add_robot_argument(parser)
+    pose_argument(parser, "--q", "pose [m, rad] (default: the robot's home pose)")
+    pose_argument(parser, "--qd", "rates q' (default zero)")
+    pose_argument(parser, "--qdd", "accelerations q'' (default zero)")
+    parser.add_argument(
+        "--wrench",
+        nargs=6,
+        type=_finite,
+        metavar=("FX", "FY", "FZ", "MX", "MY", "MZ"),
+        default=None,
+        help="external wrench w_ext on the platform (force [N], moment about c [N m], base "
+        "frame; default zero)",
+    )
+    parser.add_argument("--trajectory", metavar="IN.csv", help="trajectory CSV to solve along")
+    parser.add_argument("--out", metavar="OUT.csv", help="output CSV (with --trajectory)")
+    parser.add_argument(
+        "--objective", choices=OBJECTIVE_CHOICES, default="midpoint", help="default: midpoint"
+    )
+    parser.add_argument(
+        "--method",
+        choices=METHOD_CHOICES,
+        default="fast",
+        help="fast: dual active-set solver (default); reference: cvxpy + Clarabel",
+    )
+    add_json_argument(parser)
+    parser.set_defaults(func=run)
+
+
+def _finite(text: str) -> float:
+    from cdpr_sym.cli.common import finite_float
+
+    return finite_float(text)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``cdpr-sym tension``."""
+    if args.trajectory is not None or args.out is not None:
+        return _run_trajectory(args)
+    return _run_pose(args)
+
+
+def _solver(args: argparse.Namespace):  # noqa: ANN202
+    from cdpr_sym.robot import load_robot
+    from cdpr_sym.tension.solver import TensionSolver
+
+    spec = load_robot(args.robot)
+    return TensionSolver(spec, objective=args.objective, method=args.method)
+
+
+def _run_pose(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from cdpr_sym.cli.common import format_matrix, print_json
+
+    solver = _solver(args)
+    spec = solver.spec
+    q = np.array(args.q if args.q is not None else spec.home, dtype=float)
+    dynamic = args.qd is not None or args.qdd is not None
+    qd = np.array(args.qd if args.qd is not None else np.zeros(6)) if dynamic else None
+    qdd = np.array(args.qdd if args.qdd is not None else np.zeros(6)) if dynamic else None
+    w_ext = None if args.wrench is None else np.array(args.wrench, dtype=float)
+    res = solver.solve(q, qd, qdd, w_ext)
+    status = res.status_name(0)
+    optimal = status == "optimal"
+    if args.json:
+        print_json(
+            {
+                "robot": spec.name,
+                "q": q,
+                "wrench": res.wrench[0],
+                "status": status,
+                "tensions": res.tensions[0] if optimal else None,
+                "residual": res.residual[0] if optimal else None,
+                "objective": res.objective,
+                "method": res.method,
+            }
+        )
+    else:
+        lines = [
+            f"robot {spec.name}, objective {res.objective}, method {res.method}",
+            format_matrix("q", q),
+            format_matrix("w_c (the wrench the cables supply)", res.wrench[0]),
+            f"status: {status}",
+        ]
+        if optimal:
+            lines.append("cable  tension [N]      fmin [N]      fmax [N]  binding")
+            for i, fi in enumerate(res.tensions[0]):
+                act = int(res.active[0, i])
+                mark = "fmin" if act < 0 else ("fmax" if act > 0 else "")
+                lines.append(
+                    f"{i + 1:5d}  {fi:12.6g}  {spec.fmin[i]:12.6g}  {spec.fmax[i]:12.6g}  {mark}"
+                )
+            lines.append(f"residual |W f - w_c| = {res.residual[0]:.3g}")
+        print("\n".join(lines))
+    if not optimal:
+        print(f"cdpr-sym tension: {res.reason(0)}", file=sys.stderr)
+        return 3
+    return 0
+
+
+def _run_trajectory(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from cdpr_sym.cli.common import ProgressBar, print_json
+    from cdpr_sym.tension.trajectory import read_csv, solve_trajectory, write_csv
+
+    if args.trajectory is None:
+        raise InputError("--out needs --trajectory IN.csv")
+    if args.out is None:
+        raise InputError("--trajectory needs --out OUT.csv")
+    for flag in ("q", "qd", "qdd"):
+        if getattr(args, flag) is not None:
+            raise InputError(f"--{flag} cannot be combined with --trajectory")
+    src, dst = Path(args.trajectory), Path(args.out)
+    if not src.is_file():
+        raise InputError(f"--trajectory: {src}: no such file")
+    if dst.exists() and (dst.resolve() == src.resolve() or dst.samefile(src)):
+        raise InputError(f"--out: {dst} is the input file; refusing to overwrite it")
+    if dst.is_dir():
+        raise InputError(f"--out: {dst} is a folder, expected a file name")
+    traj = read_csv(src)
+    solver = _solver(args)
+    w_ext = None if args.wrench is None else np.array(args.wrench, dtype=float)
+    bar = ProgressBar("tension")
+    out = solve_trajectory(solver, traj.t, traj.q, traj.qd, traj.qdd, w_ext, progress=bar)
+    write_csv(dst, out.t, out.result)
+    res = out.result
+    summary = out.summary()
+    print(f"cdpr-sym tension: {summary}; wrote {dst}", file=sys.stderr)
+    bad = np.flatnonzero(res.status != 0)
+    if bad.size:
+        k = int(bad[0])
+        print(
+            f"cdpr-sym tension: at t = {out.t[k]:g} s (line {int(traj.lines[k])} of {src}): "
+            f"{res.reason(k)}",
+            file=sys.stderr,
+        )
+    if args.json:
+        print_json(
+            {
+                "robot": solver.spec.name,
+                "trajectory": str(src),
+                "out": str(dst),
+                "poses": len(res),
+                "optimal": int(np.sum(res.status == 0)),
+                "infeasible": int(np.sum(res.status == 1)),
+                "singular": int(np.sum(res.status == 2)),
+                "first_infeasible_t": out.first_infeasible_t,
+                "objective": res.objective,
+                "method": res.method,
+            }
+        )
+    return 3 if bad.size else 0

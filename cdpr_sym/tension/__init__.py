@@ -1,0 +1,38 @@
+"""Tension distribution (paper eqs 11-15), wrench structure and workspaces.
+
+* :mod:`~cdpr_sym.tension.problem`: w_c, the objectives, the result type, batched W(q).
+* :mod:`~cdpr_sym.tension.fast`: the exact dual active-set solver, vectorised over poses.
+* :mod:`~cdpr_sym.tension.reference`: cvxpy + Clarabel (DPP) and Clarabel directly.
+* :mod:`~cdpr_sym.tension.csolver`: the same fast solver as C, ``<name>_tension``.
+* :mod:`~cdpr_sym.tension.solver`: :class:`TensionSolver`, the one entry point.
+* :mod:`~cdpr_sym.tension.structure`: rank, kernel basis, wrench closure for any m.
+* :mod:`~cdpr_sym.tension.trajectory`: trajectories, CSV in and out.
+* :mod:`~cdpr_sym.tension.workspace`: wrench-feasible and wrench-closure workspaces.
+"""
+
+from __future__ import annotations
+
+from cdpr_sym.tension.problem import (
+    INFEASIBLE,
+    OBJECTIVES,
+    OPTIMAL,
+    SINGULAR,
+    STATUS_NAMES,
+    Objective,
+    TensionResult,
+    make_objective,
+)
+from cdpr_sym.tension.solver import METHODS, TensionSolver
+
+__all__ = [
+    "INFEASIBLE",
+    "METHODS",
+    "OBJECTIVES",
+    "OPTIMAL",
+    "SINGULAR",
+    "STATUS_NAMES",
+    "Objective",
+    "TensionResult",
+    "TensionSolver",
+    "make_objective",
+]

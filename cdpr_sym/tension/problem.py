@@ -1,0 +1,337 @@
+"""The tension distribution problem (paper eqs 11-15, NOTES.md "Statics", DESIGN.md).
+
+Given a pose q (and optionally q', q'' and an external wrench w_ext), the cables must supply the
+wrench
+
+    w_c = H(q)^-T (M(q) q'' + C(q, q') q' + G(q)) - w_ext,
+
+and the tensions f (shape (m,)) solve
+
+    W(q) f = w_c,   fmin_i <= f_i <= fmax_i   (eq 11),   W = -J^T   (eqs 12-13),
+
+with the redundancy (m - 6 degrees of freedom, f = W^+ w_c + N z, eqs 14-15) used to minimise
+
+    1/2 sum_i d_i (f_i - f0_i)^2
+
+where (d, f0) are ``midpoint``: d = 1, f0 = (fmin + fmax)/2; ``min-norm``: d = 1, f0 = 0;
+``weighted``: user weights d > 0 and reference f0.
+
+This module holds the objective, the result type shared by every solver and the batched
+kinematics: W(q) and the static wrench are computed in numpy for many poses at once (checked
+against the CasADi model in the tests); the dynamic w_c comes from a CasADi Function built from
+the model's own expressions.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from cdpr_sym.errors import InputError
+from cdpr_sym.robot import RobotSpec
+
+OBJECTIVES = ("midpoint", "min-norm", "weighted")
+
+OPTIMAL = 0
+INFEASIBLE = 1
+SINGULAR = 2
+STATUS_NAMES = ("optimal", "infeasible", "singular")
+
+#: W(q) is singular (rank < 6) when sigma_min(W) <= RANK_RTOL * sigma_max(W).
+RANK_RTOL = 1e-7
+#: P(q) (so H(q)) is singular when |cos(phi)| = |det P| <= EULER_TOL.
+EULER_TOL = 1e-9
+
+
+@dataclasses.dataclass(frozen=True)
+class Objective:
+    """The objective 1/2 sum_i d_i (f_i - f0_i)^2 of the tension distribution.
+
+    Attributes
+    ----------
+    name : str
+        ``midpoint``, ``min-norm`` or ``weighted``.
+    weights : numpy.ndarray
+        d_i > 0, shape (m,).
+    reference : numpy.ndarray
+        f0_i, shape (m,).
+    """
+
+    name: str
+    weights: np.ndarray
+    reference: np.ndarray
+
+
+def make_objective(
+    spec: RobotSpec,
+    name: str = "midpoint",
+    weights: np.ndarray | None = None,
+    reference: np.ndarray | None = None,
+) -> Objective:
+    """Build an :class:`Objective` for a robot.
+
+    Parameters
+    ----------
+    spec : RobotSpec
+        The robot (its limits give the midpoint).
+    name : str
+        ``midpoint`` (default): sum (f_i - (fmin_i + fmax_i)/2)^2; ``min-norm``: sum f_i^2;
+        ``weighted``: sum w_i (f_i - f_ref,i)^2.
+    weights, reference : numpy.ndarray, optional
+        For ``weighted`` only: w_i > 0 (default 1) and f_ref (default the midpoint), shape (m,).
+
+    Raises
+    ------
+    InputError
+        Unknown objective, wrong shapes, non-positive or non-finite weights.
+    """
+    m = spec.num_cables
+    if name not in OBJECTIVES:
+        raise InputError(f"unknown objective {name!r} (expected one of: {', '.join(OBJECTIVES)})")
+    mid = 0.5 * (spec.fmin + spec.fmax)
+    if name != "weighted":
+        if weights is not None or reference is not None:
+            raise InputError(f"objective {name!r} takes no weights or reference (use 'weighted')")
+        ref = mid if name == "midpoint" else np.zeros(m)
+        return Objective(name, np.ones(m), np.array(ref, dtype=float))
+    d = np.ones(m) if weights is None else np.asarray(weights, dtype=float).ravel()
+    f0 = mid.copy() if reference is None else np.asarray(reference, dtype=float).ravel()
+    if d.shape != (m,):
+        raise InputError(f"weights: expected {m} numbers (one per cable), got {d.size}")
+    if f0.shape != (m,):
+        raise InputError(f"reference: expected {m} numbers (one per cable), got {f0.size}")
+    if not np.all(np.isfinite(d)) or np.any(d <= 0):
+        raise InputError("weights: expected finite numbers > 0")
+    if not np.all(np.isfinite(f0)):
+        raise InputError("reference: expected finite numbers")
+    return Objective("weighted", d, f0)
+
+
+@dataclasses.dataclass
+class TensionResult:
+    """Tensions for a batch of N poses, as returned by every solver.
+
+    Attributes
+    ----------
+    status : numpy.ndarray
+        Shape (N,), int: :data:`OPTIMAL`, :data:`INFEASIBLE` or :data:`SINGULAR`.
+    tensions : numpy.ndarray
+        Shape (N, m) [N]; NaN in rows that are not optimal.
+    residual : numpy.ndarray
+        Shape (N,), |W f - w_c| (2-norm) [N, N m mixed]; NaN unless optimal.
+    wrench : numpy.ndarray
+        Shape (N, 6), the w_c solved for.
+    active : numpy.ndarray
+        Shape (N, m), int8: -1 where f_i = fmin_i binds, +1 where f_i = fmax_i binds, 0 free
+        (optimal rows); for infeasible rows the limits of the conflict found (see
+        :meth:`reason`).
+    method : str
+        ``fast``, ``reference``, ``clarabel`` or ``c``.
+    objective : str
+        The objective's name.
+    """
+
+    status: np.ndarray
+    tensions: np.ndarray
+    residual: np.ndarray
+    wrench: np.ndarray
+    active: np.ndarray
+    method: str
+    objective: str
+    info: dict[str, Any] = dataclasses.field(default_factory=dict)
+    singular_reason: np.ndarray | None = None
+
+    def __len__(self) -> int:
+        return int(self.status.shape[0])
+
+    @property
+    def optimal(self) -> np.ndarray:
+        """Boolean mask of the optimal rows."""
+        return self.status == OPTIMAL
+
+    def status_name(self, i: int = 0) -> str:
+        """``optimal``, ``infeasible`` or ``singular`` for row i."""
+        return STATUS_NAMES[int(self.status[i])]
+
+    def reason(self, i: int = 0) -> str:
+        """A one-line human explanation of row i (cables numbered from 1)."""
+        status = int(self.status[i])
+        act = self.active[i]
+        if status == SINGULAR:
+            if self.singular_reason is not None and self.singular_reason[i]:
+                return str(self.singular_reason[i])
+            return "the wrench matrix W(q) has rank < 6 (a singular pose)"
+        lows = [j + 1 for j in np.flatnonzero(act < 0)]
+        highs = [j + 1 for j in np.flatnonzero(act > 0)]
+        parts = []
+        if lows:
+            parts.append("fmin of cable" + ("s " if len(lows) > 1 else " ") + _list(lows))
+        if highs:
+            parts.append("fmax of cable" + ("s " if len(highs) > 1 else " ") + _list(highs))
+        limits = " and ".join(parts)
+        if status == INFEASIBLE:
+            text = (
+                "infeasible: the required wrench w_c is outside the wrench set of the tension "
+                "limits (no f with W f = w_c and fmin <= f <= fmax)"
+            )
+            if limits:
+                text += f"; the conflicting limits: {limits}"
+            return text
+        return f"optimal; binding limits: {limits}" if limits else "optimal; no limit binds"
+
+
+def _list(items: list[int]) -> str:
+    return ", ".join(str(v) for v in items)
+
+
+# ---------------------------------------------------------------------------------------------
+# Batched kinematics in numpy
+
+
+def as_poses(q: Any, name: str = "q") -> np.ndarray:
+    """Poses as a float array of shape (N, 6) (a single pose becomes N = 1)."""
+    arr = np.asarray(q, dtype=float)
+    if arr.ndim == 1:
+        arr = arr[None, :]
+    if arr.ndim != 2 or arr.shape[1] != 6:
+        raise InputError(f"{name}: expected 6 numbers per pose, got shape {np.shape(q)}")
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"{name}: expected finite numbers")
+    return arr
+
+
+def rotations(angles: np.ndarray) -> np.ndarray:
+    """R = Rz(psi) Ry(phi) Rx(theta) for angles of shape (N, 3), shape (N, 3, 3)."""
+    th, ph, ps = angles[:, 0], angles[:, 1], angles[:, 2]
+    ct, st, cf, sf, cp, sp = np.cos(th), np.sin(th), np.cos(ph), np.sin(ph), np.cos(ps), np.sin(ps)
+    r = np.empty((angles.shape[0], 3, 3))
+    r[:, 0, 0] = cp * cf
+    r[:, 0, 1] = cp * sf * st - sp * ct
+    r[:, 0, 2] = cp * sf * ct + sp * st
+    r[:, 1, 0] = sp * cf
+    r[:, 1, 1] = sp * sf * st + cp * ct
+    r[:, 1, 2] = sp * sf * ct - cp * st
+    r[:, 2, 0] = -sf
+    r[:, 2, 1] = cf * st
+    r[:, 2, 2] = cf * ct
+    return r
+
+
+def wrench_matrices(spec: RobotSpec, q: np.ndarray) -> np.ndarray:
+    """W(q) = -J(q)^T for N poses, shape (N, 6, m) (eqs 3, 8, 10, 12).
+
+    Column i is [-S_i; -(R b_i) x S_i] with S_i = l_i/|l_i|, l_i = c - a_i + R b_i: the
+    wrench (force, moment about c, base frame) of a unit tension in cable i.
+    """
+    q = as_poses(q)
+    rot = rotations(q[:, 3:6])
+    rb = np.einsum("nij,kj->nki", rot, spec.attachments)  # (N, m, 3)
+    vec = q[:, None, 0:3] - spec.anchors[None, :, :] + rb
+    unit = vec / np.linalg.norm(vec, axis=2, keepdims=True)
+    w = np.empty((q.shape[0], 6, spec.num_cables))
+    w[:, 0:3, :] = -unit.transpose(0, 2, 1)
+    w[:, 3:6, :] = -np.cross(rb, unit).transpose(0, 2, 1)
+    return w
+
+
+def static_wrench(spec: RobotSpec, q: np.ndarray) -> np.ndarray:
+    """w_c = H^-T G(q) for N poses at rest, shape (N, 6): the wrench holding the platform
+    against gravity, [-m g; -(R r_c) x (m g)] (force; moment about c)."""
+    q = as_poses(q)
+    rot = rotations(q[:, 3:6])
+    weight = spec.mass * spec.gravity
+    arm = rot @ spec.com
+    out = np.empty((q.shape[0], 6))
+    out[:, 0:3] = -weight
+    out[:, 3:6] = -np.cross(arm, weight)
+    return out
+
+
+def euler_singular(q: np.ndarray) -> np.ndarray:
+    """Mask of poses where P(q) (hence H(q)) is singular: |cos(phi)| <= :data:`EULER_TOL`."""
+    return np.abs(np.cos(as_poses(q)[:, 4])) <= EULER_TOL
+
+
+def rank_deficient(w: np.ndarray) -> np.ndarray:
+    """Mask of wrench matrices (N, 6, m) with sigma_min <= :data:`RANK_RTOL` sigma_max.
+
+    Uses the eigenvalues of W W^T (sigma^2); their absolute accuracy, about 1e-16 sigma_max^2,
+    is far below the threshold RANK_RTOL^2 sigma_max^2 = 1e-14 sigma_max^2.
+    """
+    ev = np.linalg.eigvalsh(w @ w.transpose(0, 2, 1))
+    return ev[:, 0] <= (RANK_RTOL**2) * np.maximum(ev[:, -1], 1e-300)
+
+
+class CableWrench:
+    """w_c = H^-T (M q'' + C q' + G) - w_ext and W(q) from the CasADi model, for many poses.
+
+    Built once per model from its SX expressions into the Function
+    ``cable_wrench(q, qd, qdd, w_ext) -> (W, w_c)``; :meth:`__call__` evaluates it over a batch
+    with ``casadi.Function.map``.
+
+    Parameters
+    ----------
+    model : CdprModel
+        The robot's model.
+    """
+
+    def __init__(self, model: Any) -> None:
+        self.model = model
+        sym = model.symbols
+        ex = model.expressions
+        q, qd, w_ext = sym["q"], sym["qd"], sym["w_ext"]
+        qdd = ca.SX.sym("qdd", 6)
+        rhs = ex["M"] @ qdd + ex["C_qd"] + ex["G"]
+        p_mat = ex["P"]
+        lin = rhs[0:3]
+        ang = ca.solve(p_mat.T, rhs[3:6])
+        w_c = ca.vertcat(lin, ang) - w_ext
+        self.function = ca.Function(
+            "cable_wrench",
+            [q, qd, qdd, w_ext],
+            [ca.densify(ex["W"]), ca.densify(w_c)],
+            ["q", "qd", "qdd", "w_ext"],
+            ["W", "w_c"],
+        )
+        self._maps: dict[int, ca.Function] = {}
+
+    def __call__(
+        self,
+        q: np.ndarray,
+        qd: np.ndarray | None = None,
+        qdd: np.ndarray | None = None,
+        w_ext: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """W (N, 6, m) and w_c (N, 6) for N states (missing rates, accelerations and external
+        wrench are zero). Rows where P(q) is singular get NaN in w_c."""
+        q = as_poses(q)
+        n = q.shape[0]
+        qd = np.zeros((n, 6)) if qd is None else _rows(qd, n, "qd")
+        qdd = np.zeros((n, 6)) if qdd is None else _rows(qdd, n, "qdd")
+        w_ext = np.zeros((n, 6)) if w_ext is None else _rows(w_ext, n, "w_ext")
+        m = self.model.spec.num_cables
+        fun = self._maps.get(n)
+        if fun is None:
+            fun = self.function.map(n) if n > 1 else self.function
+            if len(self._maps) > 8:
+                self._maps.clear()
+            self._maps[n] = fun
+        w_out, wc_out = fun(q.T, qd.T, qdd.T, w_ext.T)
+        w = np.array(w_out).reshape(6, n, m).transpose(1, 0, 2)
+        wc = np.array(wc_out).T.copy()
+        wc[euler_singular(q)] = np.nan
+        return w, wc
+
+
+def _rows(value: Any, n: int, name: str) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 1:
+        arr = np.broadcast_to(arr, (n, arr.shape[0]))
+    if arr.shape != (n, 6):
+        raise InputError(f"{name}: expected {n} rows of 6 numbers, got shape {np.shape(value)}")
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"{name}: expected finite numbers")
+    return np.ascontiguousarray(arr)

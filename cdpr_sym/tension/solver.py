@@ -1,0 +1,268 @@
+""":class:`TensionSolver`: tension distribution for one robot, for one pose or a batch.
+
+Methods (``method=``):
+
+``fast`` (default)
+    The vectorised dual active-set method of :mod:`cdpr_sym.tension.fast`.
+``reference``
+    cvxpy + Clarabel with the problem built once (DPP), :mod:`cdpr_sym.tension.reference`.
+``clarabel``
+    Clarabel called directly, one pose at a time.
+``c``
+    The generated C solver ``<name>_tension`` (:mod:`cdpr_sym.tension.csolver`), compiled with
+    the system C compiler on first use.
+
+Every method returns a :class:`~cdpr_sym.tension.problem.TensionResult` whose residual
+|W f - w_c| is computed here, the same way for all of them.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from cdpr_sym.errors import InputError
+from cdpr_sym.robot import RobotSpec, load_robot
+from cdpr_sym.tension import fast
+from cdpr_sym.tension.problem import (
+    INFEASIBLE,
+    OPTIMAL,
+    SINGULAR,
+    CableWrench,
+    TensionResult,
+    as_poses,
+    euler_singular,
+    make_objective,
+    static_wrench,
+    wrench_matrices,
+)
+
+METHODS = ("fast", "reference", "clarabel", "c")
+
+#: A tension within BIND_RTOL * fmax of a limit is reported as binding (reference methods).
+BIND_RTOL = 1e-6
+
+
+class TensionSolver:
+    """Tension distribution of one robot (paper eqs 11-15).
+
+    Parameters
+    ----------
+    robot : RobotSpec, CdprModel or str
+        The robot (a built-in name or a TOML path is loaded).
+    objective : str
+        ``midpoint`` (default), ``min-norm`` or ``weighted``.
+    method : str
+        ``fast`` (default), ``reference``, ``clarabel`` or ``c``.
+    weights, reference : numpy.ndarray, optional
+        For ``objective="weighted"``: w_i > 0 and f_ref,i, shape (m,).
+
+    Examples
+    --------
+    >>> solver = TensionSolver("ipanema1")
+    >>> result = solver.solve(solver.spec.home)          # static: gravity only
+    >>> result.status_name(0), result.tensions[0]         # doctest: +SKIP
+    """
+
+    def __init__(
+        self,
+        robot: Any,
+        objective: str = "midpoint",
+        method: str = "fast",
+        weights: np.ndarray | None = None,
+        reference: np.ndarray | None = None,
+    ) -> None:
+        self._model = None
+        if isinstance(robot, RobotSpec):
+            self.spec = robot
+        elif hasattr(robot, "spec") and hasattr(robot, "functions"):
+            self.spec = robot.spec
+            self._model = robot
+        else:
+            self.spec = load_robot(robot)
+        if method not in METHODS:
+            raise InputError(f"unknown method {method!r} (expected one of: {', '.join(METHODS)})")
+        self.method = method
+        self.objective = make_objective(self.spec, objective, weights, reference)
+        self._cable_wrench: CableWrench | None = None
+        self._reference = None
+        self._c = None
+
+    # -- what the cables must supply --------------------------------------------------------
+
+    @property
+    def model(self) -> Any:
+        """The robot's :class:`~cdpr_sym.model.CdprModel` (built on first use)."""
+        if self._model is None:
+            from cdpr_sym.model import CdprModel
+
+            self._model = CdprModel(self.spec)
+        return self._model
+
+    def cable_wrench(
+        self,
+        q: Any,
+        qd: Any = None,
+        qdd: Any = None,
+        w_ext: Any = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """W(q) (N, 6, m) and w_c = H^-T (M q'' + C q' + G) - w_ext (N, 6).
+
+        At rest (``qd`` and ``qdd`` None) both come from closed forms in numpy; otherwise from
+        the CasADi model. NaN rows of w_c mark a singular P(q) (phi = +-pi/2).
+        """
+        q = as_poses(q)
+        n = q.shape[0]
+        if qd is None and qdd is None:
+            w_mat = wrench_matrices(self.spec, q)
+            w_c = static_wrench(self.spec, q)
+            w_c[euler_singular(q)] = np.nan
+            if w_ext is not None:
+                w_c = w_c - _rows6(w_ext, n, "w_ext")
+            return w_mat, w_c
+        if self._cable_wrench is None:
+            self._cable_wrench = CableWrench(self.model)
+        return self._cable_wrench(q, qd, qdd, w_ext)
+
+    # -- solving ----------------------------------------------------------------------------
+
+    def solve(self, q: Any, qd: Any = None, qdd: Any = None, w_ext: Any = None) -> TensionResult:
+        """Tensions at N states (q of shape (6,) or (N, 6); qd, qdd, w_ext alike or None)."""
+        q = as_poses(q)
+        if self.method == "c":
+            return self._solve_c(q, qd, qdd, w_ext)
+        w_mat, w_c = self.cable_wrench(q, qd, qdd, w_ext)
+        result = self.solve_matrices(w_mat, w_c)
+        self._mark_euler(result, q)
+        return result
+
+    def solve_wrench(self, q: Any, wrench: Any) -> TensionResult:
+        """Tensions with W(q) f = ``wrench`` given directly (N, 6) instead of from dynamics."""
+        q = as_poses(q)
+        w_c = _rows6(wrench, q.shape[0], "wrench")
+        return self.solve_matrices(wrench_matrices(self.spec, q), w_c)
+
+    def solve_matrices(self, w_mat: np.ndarray, wrench: np.ndarray) -> TensionResult:
+        """Tensions for given wrench matrices (N, 6, m) and required wrenches (N, 6)."""
+        spec, obj = self.spec, self.objective
+        w_mat = np.asarray(w_mat, dtype=float)
+        wrench = np.asarray(wrench, dtype=float).reshape(-1, 6)
+        info: dict[str, Any] = {}
+        if self.method == "fast":
+            sol = fast.solve_qp(w_mat, wrench, spec.fmin, spec.fmax, obj.weights, obj.reference)
+            status, f, active = sol.status.astype(np.int8), sol.f, sol.active
+            info["iterations"] = sol.iterations
+            stuck = np.flatnonzero(status < 0)
+            info["fallback"] = int(stuck.size)
+            if stuck.size:
+                st, fs = self._reference_solver().solve_batch(
+                    w_mat[stuck], wrench[stuck], obj.weights, obj.reference
+                )
+                status[stuck], f[stuck] = st, fs
+                active[stuck] = _binding(fs, spec.fmin, spec.fmax)
+        elif self.method == "reference":
+            status, f = self._reference_solver().solve_batch(
+                w_mat, wrench, obj.weights, obj.reference
+            )
+            active = _binding(f, spec.fmin, spec.fmax)
+        elif self.method == "clarabel":
+            from cdpr_sym.tension.reference import solve_clarabel
+
+            n = w_mat.shape[0]
+            status = np.empty(n, dtype=np.int8)
+            f = np.empty((n, spec.num_cables))
+            for i in range(n):
+                status[i], f[i] = solve_clarabel(
+                    w_mat[i], wrench[i], spec.fmin, spec.fmax, obj.weights, obj.reference
+                )
+            active = _binding(f, spec.fmin, spec.fmax)
+        else:
+            raise InputError("method 'c' needs poses: use solve(q, ...)")
+        return self._result(w_mat, wrench, status, f, active, info)
+
+    # -- helpers ------------------------------------------------------------------------------
+
+    def _result(
+        self,
+        w_mat: np.ndarray,
+        wrench: np.ndarray,
+        status: np.ndarray,
+        f: np.ndarray,
+        active: np.ndarray,
+        info: dict[str, Any],
+    ) -> TensionResult:
+        f = np.where((status == OPTIMAL)[:, None], f, np.nan)
+        residual = np.linalg.norm(np.einsum("nij,nj->ni", w_mat, f) - wrench, axis=1)
+        return TensionResult(
+            status=np.asarray(status, dtype=np.int8),
+            tensions=f,
+            residual=residual,
+            wrench=wrench,
+            active=np.asarray(active, dtype=np.int8),
+            method=self.method,
+            objective=self.objective.name,
+            info=info,
+        )
+
+    def _mark_euler(self, result: TensionResult, q: np.ndarray) -> None:
+        sing = euler_singular(q)
+        if np.any(sing):
+            result.status[sing] = SINGULAR
+            result.tensions[sing] = np.nan
+            result.residual[sing] = np.nan
+            reasons = np.full(len(result), "", dtype=object)
+            reasons[sing] = (
+                "the Euler-rate matrix P(q) is singular (cos(phi) = 0), so H(q)^-T and w_c are "
+                "undefined at this pose"
+            )
+            result.singular_reason = reasons
+
+    def _reference_solver(self) -> Any:
+        if self._reference is None:
+            from cdpr_sym.tension.reference import ReferenceSolver
+
+            self._reference = ReferenceSolver(self.spec.fmin, self.spec.fmax)
+        return self._reference
+
+    def _solve_c(self, q: np.ndarray, qd: Any, qdd: Any, w_ext: Any) -> TensionResult:
+        if self.objective.name == "weighted":
+            raise InputError("method 'c' offers the midpoint and min-norm objectives only")
+        if self._c is None:
+            from cdpr_sym.tension.csolver import CTension
+
+            self._c = CTension(self.spec, model=self._model)
+        n = q.shape[0]
+        status, f, active, w_c, w_mat = self._c.solve(
+            q,
+            None if qd is None else _rows6(qd, n, "qd"),
+            None if qdd is None else _rows6(qdd, n, "qdd"),
+            None if w_ext is None else _rows6(w_ext, n, "w_ext"),
+            self.objective.name,
+        )
+        result = self._result(w_mat, w_c, status, f, active, {})
+        self._mark_euler(result, q)
+        return result
+
+
+def _binding(f: np.ndarray, fmin: np.ndarray, fmax: np.ndarray) -> np.ndarray:
+    """-1 / +1 where a tension is within BIND_RTOL * fmax of fmin / fmax."""
+    tol = BIND_RTOL * float(np.max(fmax))
+    with np.errstate(invalid="ignore"):
+        low = np.abs(f - fmin) <= tol
+        high = np.abs(f - fmax) <= tol
+    return np.where(low, -1, np.where(high, 1, 0)).astype(np.int8)
+
+
+def _rows6(value: Any, n: int, name: str) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 1:
+        arr = np.broadcast_to(arr, (n, arr.shape[0]))
+    if arr.shape != (n, 6):
+        raise InputError(f"{name}: expected {n} rows of 6 numbers, got shape {np.shape(value)}")
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"{name}: expected finite numbers")
+    return np.array(arr)
+
+
+__all__ = ["TensionSolver", "METHODS", "OPTIMAL", "INFEASIBLE", "SINGULAR"]
