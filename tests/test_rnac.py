@@ -48,7 +48,7 @@ def run_siso(rnac: RNAC, f, phi_m, seconds: float):
         fvals.append(f(x, t))
         u = rnac.acceleration(x[:1], x[1:], [r], [rd], [rdd], DT)[0]
 
-        def rhs(y, tt):
+        def rhs(y, tt, u=u):
             return np.array([y[1], f(y, tt) + u])
 
         k1 = rhs(x, t)

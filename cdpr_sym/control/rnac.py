@@ -103,8 +103,8 @@ class RNAC:
         self.gains = g = gains or RNACGains()
         self.P = np.asarray(P, dtype=float)
         self.loops = loops
-        n, l = RBF_INPUTS, g.neurons
-        self.sizes = (l * loops, n * l * loops, n * l * loops)
+        n, nl = RBF_INPUTS, g.neurons
+        self.sizes = (nl * loops, n * nl * loops, n * nl * loops)
         self.theta = self.initial_theta(centre_offset, seed)
         self.step_function = self._build()
 
@@ -113,14 +113,14 @@ class RNAC:
     def initial_theta(self, centre_offset: np.ndarray | None, seed: int) -> np.ndarray:
         """Initial [w; m; s]: centres on an even grid over [-span, span] (plus the offset),
         inverse widths 1/spacing, weights small and seeded."""
-        g, loops, n, l = self.gains, self.loops, RBF_INPUTS, self.gains.neurons
-        grid = np.linspace(-g.centre_span, g.centre_span, l)
+        g, loops, n, nl = self.gains, self.loops, RBF_INPUTS, self.gains.neurons
+        grid = np.linspace(-g.centre_span, g.centre_span, nl)
         centres = np.tile(np.repeat(grid, n), (loops, 1))  # (loops, n l), neuron by neuron
         if centre_offset is not None:
-            centres += np.tile(np.asarray(centre_offset, dtype=float), (1, l))
-        spacing = 2.0 * g.centre_span / max(l - 1, 1)
-        inv_widths = np.full((loops, n * l), 1.0 / spacing)
-        weights = np.random.default_rng(seed).normal(scale=1e-3, size=(loops, l))
+            centres += np.tile(np.asarray(centre_offset, dtype=float), (1, nl))
+        spacing = 2.0 * g.centre_span / max(nl - 1, 1)
+        inv_widths = np.full((loops, n * nl), 1.0 / spacing)
+        weights = np.random.default_rng(seed).normal(scale=1e-3, size=(loops, nl))
         return np.concatenate([weights.ravel(), centres.ravel(), inv_widths.ravel()])
 
     def split(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -139,17 +139,17 @@ class RNAC:
     # -- the control law ----------------------------------------------------------------
 
     def _build(self) -> ca.Function:
-        g, loops, n, l = self.gains, self.loops, RBF_INPUTS, self.gains.neurons
-        rbf = rbf_function(n, l)
+        g, loops, n, nl = self.gains, self.loops, RBF_INPUTS, self.gains.neurons
+        rbf = rbf_function(n, nl)
         e = ca.SX.sym("e", 2, loops)
         x = ca.SX.sym("x", n, loops)
         qdd_ref = ca.SX.sym("qdd_ref", loops)
         theta = ca.SX.sym("theta", sum(self.sizes))
         dt = ca.SX.sym("dt")
         nw, nm, _ = self.sizes
-        w_all = ca.reshape(theta[:nw], l, loops)
-        m_all = ca.reshape(theta[nw : nw + nm], n * l, loops)
-        s_all = ca.reshape(theta[nw + nm :], n * l, loops)
+        w_all = ca.reshape(theta[:nw], nl, loops)
+        m_all = ca.reshape(theta[nw : nw + nm], n * nl, loops)
+        s_all = ca.reshape(theta[nw + nm :], n * nl, loops)
         pb = ca.DM(self.P[1, :]).T  # B_m^T P
         u, f_hat, w_next, m_next, s_next = [], [], [], [], []
         for j in range(loops):
