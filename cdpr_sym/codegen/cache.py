@@ -1,0 +1,79 @@
+"""The compile cache: complete codegen folders keyed by the SHA-256 of their manifest.
+
+Location: ``$CDPR_SYM_CACHE`` if set (``off``, ``0``, ``none`` or an empty value disable the
+cache), else ``$XDG_CACHE_HOME/cdpr-sym``, else ``~/.cache/cdpr-sym``. An entry
+``<root>/<hash>/`` holds manifest.json, the sources, ``lib<name>.so`` and ``library.sha256``; it
+is used only when its manifest has exactly the bytes of the new one and the library still has the
+recorded SHA-256. Entries are written to a temporary folder and renamed into place, so a crash
+never leaves a half-written entry; a cache that cannot be written is skipped, not an error.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import secrets
+import shutil
+from pathlib import Path
+
+from cdpr_sym.codegen.manifest import MANIFEST
+
+LIBRARY_HASH = "library.sha256"
+_DISABLED = {"", "0", "off", "none", "false", "no"}
+
+
+def cache_root() -> Path | None:
+    """The cache folder, or None when the cache is disabled by ``CDPR_SYM_CACHE``."""
+    value = os.environ.get("CDPR_SYM_CACHE")
+    if value is not None:
+        return None if value.strip().lower() in _DISABLED else Path(value).expanduser()
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    base = Path(xdg).expanduser() if xdg else Path.home() / ".cache"
+    return base / "cdpr-sym"
+
+
+def file_sha256(path: Path) -> str:
+    """SHA-256 of a file's bytes."""
+    digest = hashlib.sha256()
+    with path.open("rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def lookup(root: Path | None, key: str, manifest: bytes, library: str) -> Path | None:
+    """The cached entry folder for ``key`` if it is valid for this manifest, else None."""
+    if root is None:
+        return None
+    entry = root / key
+    try:
+        if (entry / MANIFEST).read_bytes() != manifest:
+            return None
+        recorded = (entry / LIBRARY_HASH).read_text(encoding="ascii").strip()
+        if file_sha256(entry / library) != recorded:
+            return None
+    except OSError:
+        return None
+    return entry
+
+
+def store(root: Path | None, key: str, folder: Path, library: str) -> Path | None:
+    """Copy the codegen ``folder`` (with its compiled ``library``) into the cache as ``key``.
+
+    Returns the entry, or None if the cache is disabled or cannot be written.
+    """
+    if root is None:
+        return None
+    entry = root / key
+    tmp = root / f".{key}.tmp-{secrets.token_hex(4)}"
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+        shutil.copytree(folder, tmp)
+        (tmp / LIBRARY_HASH).write_text(file_sha256(tmp / library) + "\n", encoding="ascii")
+        if entry.exists():
+            shutil.rmtree(entry)  # an invalid old entry (lookup failed on it)
+        os.rename(tmp, entry)
+    except OSError:
+        shutil.rmtree(tmp, ignore_errors=True)
+        return entry if lookup(root, key, (folder / MANIFEST).read_bytes(), library) else None
+    return entry
