@@ -157,7 +157,14 @@ def plot_region(
             + f", $s^* = {m.s_max:.4g}$",
         )
     if point is not None:
-        ax.plot(*point, marker="*", ms=14, color="#d62728", ls="none", label="design checked")
+        ax.plot(
+            *point,
+            marker="*",
+            ms=14,
+            color="#d62728",
+            ls="none",
+            label=rf"design checked: $\kappa$ = {point[0]:g}, $\rho^2$ = {point[1]:g}",
+        )
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlim(m.kappa[0], m.kappa[-1])
