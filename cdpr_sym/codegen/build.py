@@ -105,7 +105,11 @@ def _check_out(out: Path, force: bool) -> None:
         if not force:
             raise InputError(f"--out {out}: folder exists and is not empty (--force replaces it)")
         resolved = out.resolve()
-        protected = {Path("/").resolve(), Path.home().resolve()}
+        protected = {Path("/").resolve()}
+        try:
+            protected.add(Path.home().resolve())
+        except RuntimeError:  # no home folder known
+            pass
         cwd = Path.cwd().resolve()
         if resolved in protected or resolved == cwd or resolved in cwd.parents:
             raise InputError(

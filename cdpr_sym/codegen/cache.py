@@ -65,15 +65,19 @@ def store(root: Path | None, key: str, folder: Path, library: str) -> Path | Non
     if root is None:
         return None
     entry = root / key
+    manifest = (folder / MANIFEST).read_bytes()
     tmp = root / f".{key}.tmp-{secrets.token_hex(4)}"
     try:
         root.mkdir(parents=True, exist_ok=True)
         shutil.copytree(folder, tmp)
         (tmp / LIBRARY_HASH).write_text(file_sha256(tmp / library) + "\n", encoding="ascii")
         if entry.exists():
-            shutil.rmtree(entry)  # an invalid old entry (lookup failed on it)
+            if lookup(root, key, manifest, library) is not None:
+                shutil.rmtree(tmp, ignore_errors=True)  # written meanwhile by another process
+                return entry
+            shutil.rmtree(entry)  # an invalid old entry
         os.rename(tmp, entry)
     except OSError:
         shutil.rmtree(tmp, ignore_errors=True)
-        return entry if lookup(root, key, (folder / MANIFEST).read_bytes(), library) else None
+        return lookup(root, key, manifest, library)
     return entry
