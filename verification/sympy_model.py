@@ -49,11 +49,24 @@ def _vee(skew: sp.Matrix) -> sp.Matrix:
 
 
 def _reduce_trig(expr: sp.Expr, angles: list[sp.Symbol]) -> sp.Expr:
-    """Shorten a polynomial in sines and cosines with sin^2 = 1 - cos^2 (an identity, so the
-    result is exact whatever it looks like; fast, unlike ``trigsimp``)."""
+    """Shorten a polynomial in sines and cosines with cos^2 = 1 - sin^2 (an identity, so the
+    result is exact whatever it looks like; fast, unlike ``trigsimp``).
+
+    Every power cos(a)^k, k >= 2, is rewritten until cosines appear at most linearly, which is
+    the remainder of the polynomial modulo sin^2 + cos^2 - 1: terms that cancel then vanish.
+    """
     out = sp.expand(expr)
     for a in angles:
-        out = sp.expand(out.subs(sp.sin(a) ** 2, 1 - sp.cos(a) ** 2))
+        cos_a, sin_a = sp.cos(a), sp.sin(a)
+
+        def is_high_power(e: sp.Expr, c: sp.Expr = cos_a) -> bool:
+            return e.is_Pow and e.base == c and e.exp.is_Integer and e.exp >= 2
+
+        def lower(e: sp.Expr, c: sp.Expr = cos_a, s: sp.Expr = sin_a) -> sp.Expr:
+            return c ** (e.exp - 2) * (1 - s**2)
+
+        while out.has(cos_a) and any(is_high_power(e) for e in sp.preorder_traversal(out)):
+            out = sp.expand(out.replace(is_high_power, lower))
     return sp.factor_terms(out)
 
 
@@ -65,8 +78,8 @@ class SymbolicModel:
     ----------
     q, qd : sympy.Matrix
         Pose [x, y, z, theta, phi, psi] and its rates, 6 x 1.
-    mass : sympy.Symbol
-        Platform mass m.
+    mass : sympy.Expr
+        Platform mass m (a symbol, or a number for :func:`derive_for`).
     com : sympy.Matrix
         Centre of mass r_c in the platform frame, 3 x 1.
     inertia : sympy.Matrix
@@ -95,7 +108,7 @@ class SymbolicModel:
 
     q: sp.Matrix
     qd: sp.Matrix
-    mass: sp.Symbol
+    mass: sp.Expr
     com: sp.Matrix
     inertia: sp.Matrix
     gravity: sp.Matrix
@@ -136,9 +149,25 @@ def parameter_values(spec: object) -> list[float]:
     ]
 
 
+def derive_for(spec: object) -> SymbolicModel:
+    """The derivation with one robot's mass, CoM, inertia and gravity as numbers from the start
+    (shorter expressions to print than substituting into :func:`derive`'s; not lambdified)."""
+    return derive(tuple(parameter_values(spec)))
+
+
+def _number(value: float) -> sp.Expr:
+    return sp.Integer(0) if value == 0 else sp.Float(value)
+
+
 @functools.cache
-def derive() -> SymbolicModel:
-    """Derive the model symbolically (cached: done once per process, about a second)."""
+def derive(values: tuple[float, ...] | None = None) -> SymbolicModel:
+    """Derive the model symbolically (cached: done once per process, about 2 s).
+
+    Parameters
+    ----------
+    values : tuple of float, optional
+        The 13 numbers of :func:`parameter_values` to use instead of the parameter symbols.
+    """
     x, y, z, theta, phi, psi = sp.symbols("x y z theta phi psi", real=True)
     q = sp.Matrix([x, y, z, theta, phi, psi])
     qd = sp.Matrix(sp.symbols("xd yd zd thetad phid psid", real=True))
@@ -165,11 +194,17 @@ def derive() -> SymbolicModel:
     jac_row = sp.Matrix([length_rate]).jacobian(sp.Matrix([*v_sym, *w_sym]))
 
     # Rigid body with the centre of mass offset.
-    mass = sp.Symbol("m", positive=True)
-    com = sp.Matrix(sp.symbols("r_x r_y r_z", real=True))
-    ixx, iyy, izz, ixy, ixz, iyz = sp.symbols("I_xx I_yy I_zz I_xy I_xz I_yz", real=True)
+    if values is None:
+        mass: sp.Expr = sp.Symbol("m", positive=True)
+        com = sp.Matrix(sp.symbols("r_x r_y r_z", real=True))
+        ixx, iyy, izz, ixy, ixz, iyz = sp.symbols("I_xx I_yy I_zz I_xy I_xz I_yz", real=True)
+        gravity = sp.Matrix(sp.symbols("g_x g_y g_z", real=True))
+    else:
+        nums = [_number(v) for v in values]
+        mass, com = nums[0], sp.Matrix(nums[1:4])
+        ixx, iyy, izz, ixy, ixz, iyz = nums[4:10]
+        gravity = sp.Matrix(nums[10:13])
     inertia = sp.Matrix([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
-    gravity = sp.Matrix(sp.symbols("g_x g_y g_z", real=True))
     rho = rot * com
     v_com = sp.Matrix(qd[0:3, 0]) + omega.cross(rho)
     kinetic = sp.Rational(1, 2) * mass * v_com.dot(v_com) + sp.Rational(1, 2) * omega.dot(
