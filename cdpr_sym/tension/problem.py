@@ -125,9 +125,9 @@ class TensionResult:
     wrench : numpy.ndarray
         Shape (N, 6), the w_c solved for.
     active : numpy.ndarray
-        Shape (N, m), int8: -1 where f_i = fmin_i binds, +1 where f_i = fmax_i binds, 0 free
-        (optimal rows); for infeasible rows the limits of the conflict found (see
-        :meth:`reason`).
+        Shape (N, m), int8. Optimal rows: -1 / +1 where f_i is within 1e-6 max(fmax) of
+        fmin_i / fmax_i (a binding limit), else 0. Infeasible rows (fast and C solvers): the
+        limits of the conflict found, -1 fmin, +1 fmax (see :meth:`reason`).
     method : str
         ``fast``, ``reference``, ``clarabel`` or ``c``.
     objective : str

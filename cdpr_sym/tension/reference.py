@@ -2,7 +2,8 @@
 
 Both solve the QP of :mod:`cdpr_sym.tension.problem` (paper eqs 11-15) one pose at a time in
 scaled units x = f / fscale (fscale = the largest tension limit), so that the interior-point
-tolerances (1e-10 here) apply to numbers of order one:
+tolerances (1e-12 on gap and feasibility, 1e-10 on infeasibility) apply to numbers of
+order one:
 
     min_x 1/2 |sqrt(d) * x - sqrt(d) * x0|^2   s.t.   W x = w / fscale,   lo <= x <= hi.
 
@@ -13,15 +14,18 @@ sqrt(d) x0 (so it is DPP: re-solving skips cvxpy's canonicalisation) and re-solv
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from cdpr_sym.tension.problem import INFEASIBLE, OPTIMAL, SINGULAR, rank_deficient
 
-#: Clarabel's tolerances for the reference solutions.
+#: Clarabel's tolerances for the reference solutions. At 1e-10 a weakly active limit (tiny
+#: multiplier) could stay 1e-6 fmax away from its bound; 1e-12 brings it within 1e-7 fmax.
 CLARABEL_SETTINGS = {
-    "tol_gap_abs": 1e-10,
-    "tol_gap_rel": 1e-10,
-    "tol_feas": 1e-10,
+    "tol_gap_abs": 1e-12,
+    "tol_gap_rel": 1e-12,
+    "tol_feas": 1e-12,
     "tol_infeas_abs": 1e-10,
     "tol_infeas_rel": 1e-10,
     "max_iter": 200,
@@ -83,7 +87,11 @@ class ReferenceSolver:
         self.sqrt_d.value = sd
         self.target.value = sd * np.asarray(reference, dtype=float) / self.scale
         try:
-            self.problem.solve(solver=cp.CLARABEL, **CLARABEL_SETTINGS)
+            with warnings.catch_warnings():
+                # OPTIMAL_INACCURATE ("AlmostSolved") is accepted as optimal; the tests bound
+                # its distance to the exact solution.
+                warnings.simplefilter("ignore", UserWarning)
+                self.problem.solve(solver=cp.CLARABEL, **CLARABEL_SETTINGS)
         except cp.error.SolverError:
             return INFEASIBLE, np.full(self.lo.size, np.nan)
         if self.problem.status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):

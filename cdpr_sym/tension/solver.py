@@ -192,7 +192,10 @@ class TensionSolver:
         active: np.ndarray,
         info: dict[str, Any],
     ) -> TensionResult:
-        f = np.where((status == OPTIMAL)[:, None], f, np.nan)
+        optimal = (status == OPTIMAL)[:, None]
+        f = np.where(optimal, f, np.nan)
+        # binding limits of optimal rows from the tensions, the same rule for every method
+        active = np.where(optimal, _binding(f, self.spec.fmin, self.spec.fmax), active)
         residual = np.linalg.norm(np.einsum("nij,nj->ni", w_mat, f) - wrench, axis=1)
         return TensionResult(
             status=np.asarray(status, dtype=np.int8),
