@@ -93,10 +93,12 @@ def sample_states(spec: Any, poses: int, seed: int = 0) -> Samples:
     return Samples(q=q, qd=qd, f=f, w_ext=w_ext)
 
 
-def relative_error(value: Any, reference: Any) -> float:
+def relative_error(value: Any, reference: Any, scale: float | None = None) -> float:
     """max |value - reference| / max |reference| (absolute when the reference is all zero).
 
-    NaN or a shape mismatch gives ``inf``: a check never passes on them.
+    ``scale``, when given, replaces max |reference| (a check whose reference can cancel to
+    near zero states its own scale). NaN or a shape mismatch gives ``inf``: a check never
+    passes on them.
     """
     a = np.asarray(value, dtype=float)
     b = np.asarray(reference, dtype=float)
@@ -105,7 +107,8 @@ def relative_error(value: Any, reference: Any) -> float:
         if a.shape != b.shape:
             return float("inf")
     diff = float(np.max(np.abs(a - b))) if a.size else 0.0
-    scale = float(np.max(np.abs(b))) if b.size else 0.0
+    if scale is None:
+        scale = float(np.max(np.abs(b))) if b.size else 0.0
     err = diff / scale if scale > 0 else diff
     return err if np.isfinite(err) else float("inf")
 
@@ -258,8 +261,9 @@ class CheckDefinition:
     compute: Callable[[Context], float]
 
 
-def _over_states(pairs: Iterable[tuple[Any, Any]]) -> float:
-    return max((relative_error(a, b) for a, b in pairs), default=0.0)
+def _over_states(pairs: Iterable[tuple[Any, ...]]) -> float:
+    """The largest relative error of (value, reference[, scale]) items."""
+    return max((relative_error(*pair) for pair in pairs), default=0.0)
 
 
 def _engine_pose(method: str, model_method: str) -> Callable[[Context], float]:

@@ -47,14 +47,22 @@ def mass_matrix_rate(model: Any, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndar
 
 def power_balance(
     model: Any, q: np.ndarray, qd: np.ndarray, f: np.ndarray, w_ext: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """dE/dt along (q', q'') by central differences, and t . (W f + w_ext)."""
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """dE/dt along (q', q'') by central differences, t . (W f + w_ext), and the gross power.
+
+    The net power can nearly cancel (cables pulling against each other), so the error is
+    measured against the gross power sum_i |f_i (W^T t)_i| + sum_j |t_j w_ext_j|, the third
+    item.
+    """
     h = FD_STEP
     qdd = model.forward_dynamics(q, qd, f, w_ext)
     fd = (model.energy(q + h * qd, qd + h * qdd) - model.energy(q - h * qd, qd - h * qdd)) / (2 * h)
     twist = model.twist_map(q) @ qd
-    power = twist @ (model.wrench_matrix(q) @ f + w_ext)
-    return np.array([fd]), np.array([power])
+    cable_powers = f * (model.wrench_matrix(q).T @ twist)
+    external = twist * w_ext
+    power = float(cable_powers.sum() + external.sum())
+    gross = float(np.abs(cable_powers).sum() + np.abs(external).sum())
+    return np.array([fd]), np.array([power]), gross
 
 
 def length_jacobian(model: Any, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
