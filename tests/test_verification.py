@@ -342,3 +342,42 @@ def test_engine_refusing_the_robot_is_skipped(monkeypatch) -> None:
 def test_every_check_is_shown_to_fail_by_some_perturbation() -> None:
     covered = set().union(*(expected for _, expected in PERTURBATIONS.values()))
     assert covered == {c.name for c in CHECKS}
+
+
+def _random_spec(m: int, seed: int, gravity: tuple[float, float, float] = (0.0, 0.0, -9.81)):
+    """A random valid robot: anchors on a box, attachments on the platform, full inertia."""
+    from cdpr_sym.robot import RobotSpec
+
+    rng = np.random.default_rng(seed)
+    rot, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    inertia = rot @ np.diag(rng.uniform(1.0, 2.0, 3)) @ rot.T
+    return RobotSpec(
+        name=f"random{m}",
+        description="random",
+        gravity=np.array(gravity),
+        mass=float(rng.uniform(2.0, 80.0)),
+        com=rng.uniform(-0.3, 0.3, 3),
+        inertia=0.5 * (inertia + inertia.T),
+        home=np.concatenate([rng.uniform(-0.5, 0.5, 3) + [0, 0, 2], rng.uniform(-0.5, 0.5, 3)]),
+        anchors=rng.uniform([-4, -4, 0], [4, 4, 5], size=(m, 3)),
+        attachments=rng.uniform(-0.4, 0.4, size=(m, 3)),
+        fmin=np.full(m, 5.0),
+        fmax=np.full(m, 800.0),
+    )
+
+
+@pytest.mark.parametrize(
+    ("m", "seed", "gravity"),
+    [(6, 1, (0.0, 0.0, -9.81)), (7, 2, (0.0, 0.0, 0.0)), (12, 3, (0.3, -0.2, -9.7))],
+)
+def test_verify_passes_on_random_robots(m: int, seed: int, gravity) -> None:
+    report = run_checks(_random_spec(m, seed, gravity), poses=3, seed=seed)
+    assert report.passed, [(c.name, c.max_error) for c in report.failures]
+    assert not report.skipped
+
+
+def test_samples_stay_off_the_euler_singularity() -> None:
+    spec = load_robot("ipanema1").replace(home=np.array([0, 0, 1, 0, 1.5, 0.0]))
+    s = sample_states(spec, 200, seed=0)
+    assert np.abs(s.q[:, 4]).max() <= checks_mod.PHI_LIMIT
+    assert run_checks(spec, poses=3).passed

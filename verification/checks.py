@@ -41,6 +41,8 @@ BOX_ANGLE = 0.3
 BOX_LINEAR_RATE = 0.5
 BOX_ANGULAR_RATE = 0.5
 DEFAULT_POSES = 4
+#: |phi| of the samples is clipped to this (0.2 rad short of the singularity at pi/2).
+PHI_LIMIT = np.pi / 2 - 0.2
 #: How many of the sampled states start an RK4 run of the energy check.
 ENERGY_RUNS = 2
 
@@ -86,6 +88,8 @@ def sample_states(spec: Any, poses: int, seed: int = 0) -> Samples:
     half = np.array([BOX_POSITION] * 3 + [BOX_ANGLE] * 3)
     rate = np.array([BOX_LINEAR_RATE] * 3 + [BOX_ANGULAR_RATE] * 3)
     q = spec.home + rng.uniform(-half, half, size=(poses, 6))
+    # keep away from the Euler-angle singularity phi = +-pi/2 (P and M singular there)
+    q[:, 4] = np.clip(q[:, 4], -PHI_LIMIT, PHI_LIMIT)
     qd = rng.uniform(-rate, rate, size=(poses, 6))
     f = rng.uniform(spec.fmin, spec.fmax, size=(poses, spec.num_cables))
     scale = spec.mass * max(float(np.linalg.norm(spec.gravity)), 1.0) / 10.0
