@@ -152,12 +152,15 @@ class CompiledFunction:
         self.outputs = outputs
         self._library_path = library_path
         self._casadi: ca.Function | None = None
+        # No argtypes: arguments are passed as ctypes objects (n as a c_longlong, the pointer
+        # tables as c_void_p arrays), which avoids ctypes' per-call conversions.
         self._batch = getattr(lib, batch_symbol)
         self._batch.restype = ctypes.c_int
-        self._batch.argtypes = [ctypes.c_longlong, ctypes.c_void_p, ctypes.c_void_p]
         self._arg_type = ctypes.c_void_p * max(1, len(inputs))
         self._res_type = ctypes.c_void_p * max(1, len(outputs))
         self._names = [p.name for p in inputs]
+        self._one = ctypes.c_longlong(1)
+        self._local = threading.local()
 
     def __repr__(self) -> str:
         ins = ", ".join(f"{p.name}{list(p.shape)}" for p in self.inputs)
@@ -197,12 +200,23 @@ class CompiledFunction:
             raise EvaluationError(f"{self.symbol} returned status {status}")
         return arrays[0] if len(arrays) == 1 else tuple(arrays)
 
+    def _workspace(self) -> tuple[list[np.ndarray], list[np.ndarray], Any, Any]:
+        """Per-thread input and output buffers of one point, with their C pointer tables."""
+        ws = getattr(self._local, "ws", None)
+        if ws is None:
+            ins = [np.zeros(p.size) for p in self.inputs]
+            outs = [np.zeros(p.size) for p in self.outputs]
+            arg = self._arg_type(*[b.ctypes.data for b in ins])
+            res = self._res_type(*[o.ctypes.data for o in outs])
+            ws = self._local.ws = (ins, outs, arg, res)
+        return ws
+
     def __call__(self, *args: Any, **kwargs: Any) -> np.ndarray | tuple[np.ndarray, ...]:
         """Evaluate at one point. Inputs: array-likes with rows x cols values each (matrices
-        as (rows, cols) arrays)."""
-        values = self._bind(args, kwargs)
-        buffers = []
-        for port, value in zip(self.inputs, values, strict=True):
+        as (rows, cols) arrays); outputs are new arrays."""
+        values = args if not kwargs and len(args) == len(self.inputs) else self._bind(args, kwargs)
+        ins, outs, arg, res = self._workspace()
+        for port, buf, value in zip(self.inputs, ins, values, strict=True):
             arr = np.asarray(value, dtype=np.float64)
             if port.cols == 1:
                 if arr.size != port.size or (arr.ndim > 1 and max(arr.shape) != arr.size):
@@ -210,23 +224,17 @@ class CompiledFunction:
                         f"{self.symbol}: input {port.name} expects {port.size} values, "
                         f"got an array of shape {arr.shape}"
                     )
-                flat = np.ascontiguousarray(arr.reshape(-1))
+                buf[:] = arr.reshape(-1)
             else:
                 if arr.shape != (port.rows, port.cols):
                     raise InputError(
                         f"{self.symbol}: input {port.name} expects shape "
                         f"{(port.rows, port.cols)}, got {arr.shape}"
                     )
-                flat = np.ascontiguousarray(arr.T).reshape(-1)
-            buffers.append(flat)
-        outs = [np.empty(p.size) for p in self.outputs]
-        status = self._batch(
-            1,
-            self._arg_type(*[b.ctypes.data for b in buffers]),
-            self._res_type(*[o.ctypes.data for o in outs]),
-        )
+                buf[:] = arr.T.reshape(-1)
+        status = self._batch(self._one, arg, res)
         shaped = [
-            o if p.cols == 1 else o.reshape(p.cols, p.rows).T
+            o.copy() if p.cols == 1 else o.reshape(p.cols, p.rows).T.copy()
             for p, o in zip(self.outputs, outs, strict=True)
         ]
         return self._finish(status, shaped)
@@ -272,7 +280,7 @@ class CompiledFunction:
                 buffers.append(np.ascontiguousarray(arr.transpose(0, 2, 1)))
         outs = [np.empty((n, p.size)) for p in self.outputs]
         status = self._batch(
-            n,
+            ctypes.c_longlong(n),
             self._arg_type(*[b.ctypes.data for b in buffers]),
             self._res_type(*[o.ctypes.data for o in outs]),
         )
