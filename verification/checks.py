@@ -270,11 +270,11 @@ def _over_states(pairs: Iterable[tuple[Any, ...]]) -> float:
     return max((relative_error(*pair) for pair in pairs), default=0.0)
 
 
-def _engine_pose(method: str, model_method: str) -> Callable[[Context], float]:
+def _engine_pose(method: str, model_method: str) -> Callable[[Context, str], float]:
     """Compare engine.method(q) with model.model_method(q) at each pose."""
 
-    def compute(ctx: Context, _ref: str) -> float:
-        eng = ctx.engine(_ref)
+    def compute(ctx: Context, ref: str) -> float:
+        eng = ctx.engine(ref)
         return _over_states(
             (getattr(eng, method)(q), getattr(ctx.model, model_method)(q))
             for q, _, _, _ in ctx.states()
@@ -286,6 +286,7 @@ def _engine_pose(method: str, model_method: str) -> Callable[[Context], float]:
 def _define(
     name: str, reference: str, tolerance: float, description: str, compute: Callable
 ) -> CheckDefinition:
+    """A CheckDefinition; an engine check's ``compute(ctx, reference)`` gets its reference."""
     if reference in ("sympy", "pinocchio", "mujoco"):
         return CheckDefinition(
             name,
@@ -302,6 +303,8 @@ def _call_with(compute: Callable, reference: str, ctx: Context) -> float:
 
 
 def _pose_rate(method: str, model_method: str) -> Callable[[Context, str], float]:
+    """Compare engine.method(q, qd) with model.model_method(q, qd) at each state."""
+
     def compute(ctx: Context, ref: str) -> float:
         eng = ctx.engine(ref)
         return _over_states(
@@ -313,6 +316,8 @@ def _pose_rate(method: str, model_method: str) -> Callable[[Context, str], float
 
 
 def _mujoco_accelerations(moving: bool) -> Callable[[Context, str], float]:
+    """MuJoCo's accelerations vs the model's, at rest (no w_ext) or moving (with w_ext)."""
+
     def compute(ctx: Context, ref: str) -> float:
         eng = ctx.engine(ref)
         pairs = []
