@@ -8,8 +8,8 @@ import scipy.linalg
 
 from cdpr_sym.robust import error_dynamics, solve_lmi, solve_riccati
 
-# Relative agreement LMI vs Riccati: the LMI's strictness margin (1e-7 relative) moves its
-# extremal point by about that much times the conditioning of the problem.
+# Relative agreement LMI vs Riccati: the LMI's strictness margin (Q -> (1 + 1e-6) Q) moves
+# its extremal point by about that much times the conditioning of the problem.
 RTOL = 1e-4
 
 CASES = [
@@ -50,7 +50,7 @@ def test_lmi_point_satisfies_the_strict_riccati_inequality(k1, k2, Q, beta, form
     ric = P @ A + A.T @ P + Q - beta * P @ B @ B.T @ P
     assert np.linalg.eigvalsh(ric).max() < 0
     assert np.linalg.eigvalsh(P).min() > 0
-    assert lmi.max_lmi_eigenvalue < 0
+    assert lmi.max_ric_eigenvalue < 0
 
 
 @pytest.mark.parametrize("beta", [-0.5, -10.0])
@@ -62,6 +62,26 @@ def test_lmi_infeasible_beyond_the_bounded_real_limit(beta):
     assert lmi.P is None
     assert lmi.form == "bounded-real"
     assert not solve_riccati(A, B, np.eye(2), beta).solvable
+
+
+@pytest.mark.parametrize(
+    "k1, k2, Q, beta",
+    [
+        (0.6, 1.6, np.eye(2), 2e9),  # kappa = 1e-9
+        (0.6, 1.6, 1e8 * np.eye(2), 10.0),
+        (0.6, 1.6, 1e-8 * np.eye(2), 10.0),
+        (1e6, 1e3, np.eye(2), 10.0),
+    ],
+)
+def test_badly_scaled_designs_stay_feasible(k1, k2, Q, beta):
+    """The scale-free margin and the invariant rescaling keep extreme designs feasible."""
+    A, B = error_dynamics(k1, k2)
+    lmi = solve_lmi(A, B, Q, beta)
+    ric = solve_riccati(A, B, Q, beta)
+    assert ric.solvable and lmi.feasible is True, lmi.status
+    assert np.linalg.norm(lmi.P - ric.P) / np.linalg.norm(ric.P) < 1e-3
+    ref = scipy.linalg.solve_continuous_are(A, B, Q, np.array([[1.0 / beta]]))
+    assert np.linalg.norm(ric.P - ref) / np.linalg.norm(ref) < 1e-8
 
 
 def test_lmi_not_posed_for_q_not_positive_definite():

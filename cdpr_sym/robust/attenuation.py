@@ -77,6 +77,8 @@ class RhoMin:
 
 def _from_s(s_max: float, kappa: float, method: str, status: str) -> RhoMin:
     t = 2.0 / kappa + s_max
+    if not (t > 0 and math.isfinite(t)):
+        return RhoMin(None, None, s_max, method, f"{status}, but sup 1/rho^2 = {t:.6g} <= 0")
     rho2 = 1.0 / t
     return RhoMin(rho2, math.sqrt(rho2), s_max, method, status)
 
@@ -116,12 +118,13 @@ def rho2_min_sdp(
 
     import cvxpy as cp
 
-    Qinv = np.linalg.inv(Q)
+    # s_max(Q) = s_max(Q / q) / q: solve with a unit-norm Q for conditioning.
+    q = float(np.linalg.norm(Q, 2))
+    Qinv = np.linalg.inv(Q / q)
     X = cp.Variable((n, n), symmetric=True)
     s = cp.Variable()
     lmi = cp.bmat([[A @ X + X @ A.T + s * (B @ B.T), X], [X, -Qinv]])
-    eps = 1e-9 * max(1.0, float(np.linalg.norm(Qinv, 2)))
-    problem = cp.Problem(cp.Maximize(s), [0.5 * (lmi + lmi.T) << 0, X >> eps * np.eye(n)])
+    problem = cp.Problem(cp.Maximize(s), [0.5 * (lmi + lmi.T) << 0, X >> 0])
     try:
         problem.solve(solver=solver)
     except cp.error.SolverError as exc:
@@ -129,7 +132,7 @@ def rho2_min_sdp(
     status = str(problem.status)
     if status not in ("optimal", "optimal_inaccurate") or s.value is None:
         return RhoMin(None, None, None, "sdp", status)
-    return _from_s(float(s.value), kappa, "sdp", status)
+    return _from_s(float(s.value) / q, kappa, "sdp", status)
 
 
 def _solvable(A, B, Q, s: float) -> bool:

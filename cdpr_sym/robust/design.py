@@ -279,7 +279,9 @@ def check_design(
             d = _rel_diff(lmi_res.P, ric.P)
             if d > LMI_AGREEMENT_RTOL:
                 notes.append(f"the LMI's P differs from the Riccati P by {d:.3g} (relative)")
-        elif bool(lmi_res.feasible) != ric.solvable:
+        elif lmi_res.feasible is None:
+            notes.append(f"the LMI ({lmi_res.form} form) could not decide: {lmi_res.status}")
+        elif lmi_res.feasible != ric.solvable:
             notes.append(
                 f"the LMI ({lmi_res.form} form) says feasible = {lmi_res.feasible} "
                 f"({lmi_res.status}) while the Riccati solve says solvable = {ric.solvable}"

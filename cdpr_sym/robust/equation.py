@@ -33,6 +33,7 @@ __all__ = [
     "residual_scale",
     "is_hurwitz",
     "definiteness",
+    "riccati_scaling",
     "PD_RTOL",
 ]
 
@@ -234,3 +235,22 @@ def definiteness(M: np.ndarray, rtol: float = PD_RTOL) -> tuple[bool, np.ndarray
     eig = np.linalg.eigvalsh(0.5 * (M + M.T))
     top = float(np.max(np.abs(eig))) if eig.size else 0.0
     return bool(eig[0] > 0.0 and eig[0] > rtol * top), eig
+
+
+def riccati_scaling(A: np.ndarray, Q: np.ndarray, beta: float) -> float:
+    """A scale c that leaves (60) invariant and balances its data: ``P = c P_c`` where
+    ``P_c`` solves (60) for ``(Q / c, beta c)``.
+
+    The product ``|Q| |beta|`` is invariant. When ``g = sqrt(|Q| |beta|) >= |A|`` both blocks
+    are set to g (``c = sqrt(|Q| / |beta|)``); otherwise Q is brought to the size of A
+    (``c = |Q| / |A|``), which keeps both blocks no larger than A without making either
+    negligible beside it (spectral norms; c = 1 when Q = 0 or A = 0).
+    """
+    qn = float(np.linalg.norm(Q, 2))
+    an = float(np.linalg.norm(A, 2))
+    if qn == 0 or an == 0:
+        return 1.0
+    g = float(np.sqrt(qn * abs(beta)))
+    if g >= an:
+        return float(np.sqrt(qn / abs(beta)))
+    return qn / an

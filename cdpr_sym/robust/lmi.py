@@ -1,25 +1,30 @@
 """The LMI form of the Riccati-like equation (60), solved with cvxpy and Clarabel.
 
-A P = P^T > 0 with ``Ric(P) = P A + A^T P + Q - beta P B B^T P <= 0`` exists exactly when (60)
-has a stabilising solution (strict inequality), and the extremal point of the inequality's
-feasible set is that solution. Two convex forms, as in issue 6:
+A P = P^T > 0 with ``Ric(P) = P A + A^T P + Q - beta P B B^T P < 0`` exists exactly when (60)
+has a stabilising solution, and the extremal point of the feasible set of ``Ric(P) <= 0`` is
+that solution. Two convex forms, as in issue 6:
 
 - ``beta >= 0``, with ``X = P^-1`` and a Schur complement (needs Q > 0)::
 
-      [[A X + X A^T - beta B B^T, X], [X, -Q^-1]] <= -delta I,   X >= delta I;
+      [[A X + X A^T - beta B B^T, X], [X, -Q_d^-1]] <= 0,   X >= 0;
 
   every feasible X satisfies ``X <= P_s^-1`` (P_s the stabilising solution), so maximising
-  ``trace X`` returns ``P_s^-1`` up to the margin.
+  ``trace X`` returns ``P_s^-1``.
 - ``beta < 0``, the bounded-real form::
 
-      [[P A + A^T P + Q, P B], [B^T P, -1/|beta|]] <= -delta I,   P >= delta I;
+      [[P A + A^T P + Q_d, P B], [B^T P, -1/|beta|]] <= 0,   P >= 0;
 
   every feasible P satisfies ``P >= P_s``, so minimising ``trace P`` returns ``P_s``.
 
-The margin ``delta`` makes the inequalities strict. The point the solver returns is checked
-here (eigenvalues of the LMI matrix and of X or P recomputed with numpy) before it is reported
-as feasible. cvxpy is imported on first use only: its import takes longer than everything else
-in ``cdpr-sym hinf`` together.
+The margin for strictness is carried by ``Q_d = (1 + delta) Q``: a feasible point satisfies
+``Ric(P) <= -delta Q < 0``, and the extremal P is the solution of (60) for ``(1 + delta) Q``,
+within about delta of P_s (relative). This margin is scale-free, unlike ``<= -delta I``.
+The problem is also rescaled (``Q / c``, ``beta c``, ``P = c P_c``, which leaves (60)
+invariant) so that its blocks are of similar size, and if the solver fails or is inaccurate
+it is posed again in state coordinates that balance A (``scipy.linalg.matrix_balance``).
+The point the solver returns is checked here (``Ric(P)`` with the original Q, and P,
+recomputed with numpy) before it is reported as feasible. cvxpy is imported on first use
+only: its import takes longer than everything else in ``cdpr-sym hinf`` together.
 """
 
 from __future__ import annotations
@@ -27,15 +32,16 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg
 
-from cdpr_sym.robust.equation import definiteness
+from cdpr_sym.robust.equation import definiteness, riccati_residual, riccati_scaling
 
 __all__ = ["LmiResult", "solve_lmi", "DEFAULT_SOLVER", "DEFAULT_MARGIN"]
 
 #: The cvxpy solver used for every SDP of this package.
 DEFAULT_SOLVER = "CLARABEL"
-#: Strictness margin, relative to the size of the LMI's constant blocks.
-DEFAULT_MARGIN = 1e-7
+#: Strictness margin: the LMI is posed with ``(1 + margin) Q``.
+DEFAULT_MARGIN = 1e-6
 
 _SOLVED = ("optimal", "optimal_inaccurate")
 _INFEASIBLE = ("infeasible", "infeasible_inaccurate")
@@ -60,9 +66,10 @@ class LmiResult:
     status : str
         The solver's status, or why the SDP was not posed.
     margin : float
-        The absolute margin delta used.
-    max_lmi_eigenvalue : float or None
-        Largest eigenvalue of the LMI matrix at the returned point, recomputed with numpy.
+        The margin delta used (relative, on Q).
+    max_ric_eigenvalue : float or None
+        Largest eigenvalue of ``Ric(P) = P A + A^T P + Q - beta P B B^T P`` at the returned
+        point, recomputed with numpy (< 0: the strict inequality holds).
     """
 
     feasible: bool | None
@@ -71,7 +78,7 @@ class LmiResult:
     form: str
     status: str
     margin: float
-    max_lmi_eigenvalue: float | None = None
+    max_ric_eigenvalue: float | None = None
 
 
 def _sym(M):
@@ -96,9 +103,8 @@ def solve_lmi(
     beta : float
         ``2/kappa - 1/rho^2``.
     margin : float
-        Strictness margin relative to the LMI's constant blocks: ``delta = margin *
-        max(1, |beta|, |Q^-1|_2)`` (X form) or ``margin * max(1, |Q|_2, 1/|beta|)``
-        (bounded-real form).
+        Strictness margin delta: the LMI is posed with ``(1 + delta) Q``, so a feasible
+        point has ``Ric(P) <= -delta Q``.
     solver : str
         cvxpy solver name.
 
@@ -109,7 +115,6 @@ def solve_lmi(
     A = np.asarray(A, dtype=float)
     n = A.shape[0]
     B = np.asarray(B, dtype=float).reshape(n, -1)
-    m = B.shape[1]
     Q = np.asarray(Q, dtype=float)
     form = "X = P^-1" if beta >= 0 else "bounded-real"
     q_pd, _ = definiteness(Q)
@@ -118,45 +123,71 @@ def solve_lmi(
 
     import cvxpy as cp
 
+    # Try the original coordinates, then (if the solver struggles) coordinates e = T z that
+    # balance A (diagonal T from scipy.linalg.matrix_balance): (60) in z has
+    # A_z = T^-1 A T, B_z = T^-1 B, Q_z = T^T Q T, and P = T^-T P_z T^-1.
+    coordinates = [np.eye(n)]
+    _, (scale, _) = scipy.linalg.matrix_balance(A, permute=False, separate=True)
+    if not np.allclose(scale, 1.0):
+        coordinates.append(np.diag(scale))
+    fallback = None
+    for T in coordinates:
+        Ti = np.linalg.inv(T)
+        feasible, Pz, status = _solve_once(
+            cp, Ti @ A @ T, Ti @ B, T.T @ Q @ T, beta, margin, solver
+        )
+        if feasible is False and status == "infeasible":
+            return LmiResult(False, None, solver, form, status, margin)
+        if feasible is None:
+            fallback = fallback or LmiResult(None, None, solver, form, status, margin)
+            continue
+        # Check the solver's point independently of it, on the original (60).
+        P = _sym(Ti.T @ Pz @ Ti)
+        top = float(np.linalg.eigvalsh(_sym(riccati_residual(P, A, B, Q, beta)))[-1])
+        if not (top < 0 and definiteness(P)[0]):
+            fallback = fallback or LmiResult(
+                None, None, solver, form, f"{status}, but the point does not verify", margin, top
+            )
+            continue
+        result = LmiResult(True, P, solver, form, status, margin, top)
+        if status == "optimal":
+            return result
+        fallback = result if (fallback is None or not fallback.feasible) else fallback
+    assert fallback is not None
+    return fallback
+
+
+def _solve_once(cp, A, B, Q, beta, margin, solver):
+    """One SDP in given coordinates; returns (feasible, P or None, status)."""
+    n, m = B.shape
+    # Scaling that leaves (60) invariant: P = c P_c solves it for (Q / c, beta c).
+    c = riccati_scaling(A, Q, beta)
+    Qc, bc = (1.0 + margin) * Q / c, beta * c
     BBt = B @ B.T
     if beta >= 0:
-        Qinv = np.linalg.inv(Q)
-        delta = margin * max(1.0, beta, float(np.linalg.norm(Qinv, 2)))
+        Qinv = np.linalg.inv(Qc)
         X = cp.Variable((n, n), symmetric=True)
-        lmi = cp.bmat([[A @ X + X @ A.T - beta * BBt, X], [X, -Qinv]])
-        cons = [_sym(lmi) << -delta * np.eye(2 * n), X >> delta * np.eye(n)]
+        lmi = cp.bmat([[A @ X + X @ A.T - bc * BBt, X], [X, -Qinv]])
+        cons = [_sym(lmi) << 0, X >> 0]
         problem = cp.Problem(cp.Maximize(cp.trace(X)), cons)
     else:
-        delta = margin * max(1.0, float(np.linalg.norm(Q, 2)), 1.0 / abs(beta))
         Pv = cp.Variable((n, n), symmetric=True)
-        lmi = cp.bmat([[Pv @ A + A.T @ Pv + Q, Pv @ B], [B.T @ Pv, -np.eye(m) / abs(beta)]])
-        cons = [_sym(lmi) << -delta * np.eye(n + m), Pv >> delta * np.eye(n)]
+        lmi = cp.bmat([[Pv @ A + A.T @ Pv + Qc, Pv @ B], [B.T @ Pv, -np.eye(m) / abs(bc)]])
+        cons = [_sym(lmi) << 0, Pv >> 0]
         problem = cp.Problem(cp.Minimize(cp.trace(Pv)), cons)
     try:
         problem.solve(solver=solver)
     except cp.error.SolverError as exc:
-        return LmiResult(None, None, solver, form, f"solver error: {exc}", delta)
+        first = str(exc).split(". ")[0].rstrip(".")
+        return None, None, f"solver error: {first}"
     status = str(problem.status)
     if status in _INFEASIBLE:
-        return LmiResult(False, None, solver, form, status, delta)
+        return False, None, status
     if status not in _SOLVED:
-        return LmiResult(None, None, solver, form, status, delta)
-
-    # Check the solver's point independently of it.
+        return None, None, status
     if beta >= 0:
         Xv = _sym(np.asarray(X.value, dtype=float))
-        x_pd, _ = definiteness(Xv)
-        if not x_pd:
-            return LmiResult(None, None, solver, form, f"{status}, but X is not PD", delta)
-        M = np.block([[A @ Xv + Xv @ A.T - beta * BBt, Xv], [Xv, -Qinv]])
-        P = _sym(np.linalg.inv(Xv))
-    else:
-        P = _sym(np.asarray(Pv.value, dtype=float))
-        M = np.block([[P @ A + A.T @ P + Q, P @ B], [B.T @ P, -np.eye(m) / abs(beta)]])
-    top = float(np.linalg.eigvalsh(_sym(M))[-1])
-    p_pd, _ = definiteness(P)
-    if not (top < 0 and p_pd):
-        return LmiResult(
-            None, None, solver, form, f"{status}, but the point does not verify", delta, top
-        )
-    return LmiResult(True, P, solver, form, status, delta, top)
+        if not definiteness(Xv)[0]:
+            return None, None, f"{status}, but X is not PD"
+        return True, c * _sym(np.linalg.inv(Xv)), status
+    return True, c * _sym(np.asarray(Pv.value, dtype=float)), status

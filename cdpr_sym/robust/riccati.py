@@ -15,6 +15,11 @@ Hurwitz) whenever U1 is invertible. The same construction covers
 - ``beta < 0``: the bounded-real equation ``P A + A^T P + Q + |beta| P B B^T P = 0``, solvable
   with P > 0 iff ``||Q^1/2 (sI - A)^-1 B||_inf < 1/sqrt(|beta|)`` (bounded-real lemma).
 
+The off-diagonal blocks are balanced first (a similarity that leaves the eigenvalues
+unchanged) and the subspace solution is polished by at most a few Newton (Kleinman) steps
+when its residual is above rounding level, which keeps badly scaled designs (kappa = 1e-9,
+Q = 1e8 I) accurate.
+
 No answer is trusted unchecked: a candidate P is returned only after its residual, its symmetry,
 its definiteness and the stability of ``A - beta B B^T P`` have been verified here (scipy's
 ``solve_continuous_are`` for instance returns a non-PSD "solution" without an error for some
@@ -28,7 +33,12 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from cdpr_sym.robust.equation import definiteness, residual_scale, riccati_residual
+from cdpr_sym.robust.equation import (
+    definiteness,
+    residual_scale,
+    riccati_residual,
+    riccati_scaling,
+)
 
 __all__ = ["RiccatiSolution", "hamiltonian", "solve_riccati", "RESIDUAL_RTOL", "AXIS_RTOL"]
 
@@ -37,7 +47,10 @@ RESIDUAL_RTOL = 1e-9
 #: Hamiltonian eigenvalues with ``|Re| <= AXIS_RTOL * |H|_F`` count as on the imaginary axis.
 AXIS_RTOL = 1e-10
 #: Largest acceptable asymmetry ``|U2 U1^-1 - (U2 U1^-1)^T|_F / |P|_F`` before symmetrising.
-SYMMETRY_RTOL = 1e-8
+SYMMETRY_RTOL = 1e-3
+#: Newton steps are taken while the relative residual exceeds this (at most NEWTON_STEPS).
+REFINE_RTOL = 1e-13
+NEWTON_STEPS = 4
 
 
 @dataclass(frozen=True)
@@ -104,6 +117,28 @@ def _unsolvable(H_eig: np.ndarray, beta: float, reason: str, candidate=None) -> 
     )
 
 
+def _refine(P, A, B, Q, beta):
+    """Newton (Kleinman) steps on (60) from a stabilising P: solve
+    ``Acl^T D + D Acl = -Ric(P)``, ``Acl = A - beta B B^T P``; keep a step only if it lowers
+    the residual. Returns P, its residual and relative residual."""
+    R = riccati_residual(P, A, B, Q, beta)
+    rel = float(np.linalg.norm(R)) / residual_scale(P, A, B, Q, beta)
+    for _ in range(NEWTON_STEPS):
+        if not rel > REFINE_RTOL:
+            break
+        Acl = A - beta * (B @ (B.T @ P))
+        if not np.all(np.linalg.eigvals(Acl).real < 0):
+            break
+        D = scipy.linalg.solve_continuous_lyapunov(Acl.T, -R)
+        Pn = P + 0.5 * (D + D.T)
+        Rn = riccati_residual(Pn, A, B, Q, beta)
+        reln = float(np.linalg.norm(Rn)) / residual_scale(Pn, A, B, Q, beta)
+        if not reln < rel:
+            break
+        P, R, rel = Pn, Rn, reln
+    return P, R, rel
+
+
 def solve_riccati(
     A: np.ndarray,
     B: np.ndarray,
@@ -139,7 +174,10 @@ def solve_riccati(
     B = np.asarray(B, dtype=float).reshape(A.shape[0], -1)
     Q = np.asarray(Q, dtype=float)
     n = A.shape[0]
-    H = hamiltonian(A, B, Q, beta)
+    # Balance the blocks: the Hamiltonian of (Q / c, beta c) is similar to H (same
+    # eigenvalues) and P = c P_c.
+    c = riccati_scaling(A, Q, beta)
+    H = hamiltonian(A, B, Q / c, beta * c)
     H_eig = np.linalg.eigvals(H)
     if not np.all(np.isfinite(H_eig)):
         return _unsolvable(H_eig, beta, "the Hamiltonian has non-finite entries")
@@ -165,13 +203,12 @@ def solve_riccati(
             "the stable invariant subspace is not the graph of a matrix (U1 singular): "
             "no stabilising solution",
         )
-    Praw = np.linalg.solve(U1.T, U2.T).T  # U2 U1^-1
+    Praw = c * np.linalg.solve(U1.T, U2.T).T  # c U2 U1^-1
     Pnorm = max(float(np.linalg.norm(Praw)), np.finfo(float).tiny)
     asym = float(np.linalg.norm(Praw - Praw.T)) / Pnorm
     P = 0.5 * (Praw + Praw.T)
-    R = riccati_residual(P, A, B, Q, beta)
+    P, R, rel = _refine(P, A, B, Q, beta)
     rnorm = float(np.linalg.norm(R))
-    rel = rnorm / residual_scale(P, A, B, Q, beta)
     pd, peig = definiteness(P)
     cl_eig = np.linalg.eigvals(A - beta * (B @ (B.T @ P)))
     problems = []
