@@ -18,7 +18,6 @@ Run from a checkout or an installed package::
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from pathlib import Path
 
@@ -90,10 +89,10 @@ def _m(M, digits: int = 6) -> str:
     return "[" + ", ".join(rows) + "]"
 
 
-def _below(x: float) -> str:
-    """A rounding-noise size as a bound, ``< 1e-14``: the report stays byte-identical across
-    runs and machines whose last digits differ."""
-    return f"< 1e{math.floor(math.log10(max(abs(x), 1e-300))) + 1}"
+def _below(x: float, bound: float = 1e-12) -> str:
+    """A rounding-noise size stated against a fixed bound (``< 1e-12``), so that the report
+    stays byte-identical across runs and machines whose last digits differ."""
+    return f"< {bound:g}" if abs(x) < bound else f"{x:.2g} (above {bound:g})"
 
 
 def _v(values, digits: int = 6) -> str:
@@ -261,8 +260,9 @@ def render(f: dict) -> str:
         f"Exact (SymPy): P = {_exact(ex)}, the only one of the "
         f"{len(f['exact_qI_all'])} real solutions that is positive definite; the Hamiltonian P",
         f"matches it to {_below(f['ham_vs_exact'])}. The LMI (X = P^-1 form, cvxpy + Clarabel,",
-        f"maximal trace X) gives the same P to {_below(f['lmi_vs_ham'])} (relative; its margin",
-        "for strictness accounts for the difference).",
+        "maximal trace X) gives the same P to "
+        f"{_below(f['lmi_vs_ham'], 1e-4)} (relative; its margin",
+        "for strictness, Q -> (1 + 1e-6) Q, accounts for the difference).",
         f"Consequence for the controller: u_R = (1/kappa) B_m^T P e has the gain "
         f"[{_v(f['gain_qI'], 5)}]",
         f"with this P, against [{_v(f['gain_p62'], 5)}] with P(62), "
