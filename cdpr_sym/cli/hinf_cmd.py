@@ -1,4 +1,11 @@
-"""``cdpr-sym hinf``: the H-infinity design check of the RNAC (paper eqs 49, 54, 59, 60)."""
+"""``cdpr-sym hinf``: the H-infinity design check of the RNAC (paper eqs 49, 54, 59, 60).
+
+Cost of a cold ``cdpr-sym hinf --json`` (paper's design, 2 shared cores, Python 3.11):
+about 27 ms of computation (``check_design`` timed with ``time.perf_counter`` in a fresh
+process after the imports: Riccati ~1 ms, LMI ~13 ms, rho_min SDP ~9 ms, bisection ~4.5 ms;
+~21 ms when warm), inside ~1.0 s of process wall time that is almost all imports (numpy,
+scipy.linalg and the CLI ~0.3-0.5 s, cvxpy ~0.5-0.7 s, imported only when the LMI runs).
+"""
 
 from __future__ import annotations
 

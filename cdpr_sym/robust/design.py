@@ -279,7 +279,7 @@ def check_design(
             d = _rel_diff(lmi_res.P, ric.P)
             if d > LMI_AGREEMENT_RTOL:
                 notes.append(f"the LMI's P differs from the Riccati P by {d:.3g} (relative)")
-        elif lmi_res.feasible is None:
+        elif lmi_res.feasible is None and not lmi_res.status.startswith("not posed"):
             notes.append(f"the LMI ({lmi_res.form} form) could not decide: {lmi_res.status}")
         elif lmi_res.feasible != ric.solvable:
             notes.append(
