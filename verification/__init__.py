@@ -20,15 +20,8 @@ True
 
 from __future__ import annotations
 
-from verification.checks import (
-    CHECKS,
-    REFERENCES,
-    CheckResult,
-    VerificationReport,
-    perturbed_model,
-    run_checks,
-    sample_states,
-)
+import importlib
+from typing import Any
 
 __all__ = [
     "CHECKS",
@@ -39,3 +32,11 @@ __all__ = [
     "run_checks",
     "sample_states",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    """The runner's names, imported on first use (``import verification.paper_audit`` and the
+    other modules stay cheap: the engines are imported only when the checks are)."""
+    if name in __all__:
+        return getattr(importlib.import_module("verification.checks"), name)
+    raise AttributeError(f"module 'verification' has no attribute {name!r}")
