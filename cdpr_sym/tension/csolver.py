@@ -18,6 +18,8 @@
     int <name>_tension_qp(int m, const double *W, const double *w, const double *lo,
                           const double *hi, const double *d, const double *f0, double tol,
                           double *f, signed char *active, int *iterations);
+    int <name>_tension_qp_batch(int n, int m, const double *W, const double *w, ...,
+                                int *iterations, int *status);   /* n problems, same limits */
 
   ``q, qd, qdd, w_ext`` are 6-vectors (rows of n x 6 in the batch; ``qd, qdd, w_ext`` may be
   NULL for zero), ``objective`` 0 = midpoint, 1 = min-norm; W is 6 x m column-major
@@ -56,8 +58,8 @@ SOLVER_C = r"""
 #define CT_MAXM 64
 #endif
 
-/* Cholesky solve of the SPD 6x6 system S x = b (S row-major, overwritten). 0 if S is PD. */
-static int ct_chol6(double *s, const double *b, double *x) {
+/* In-place Cholesky factor (lower triangle) of the SPD 6x6 matrix s (row-major). 0 if PD. */
+static int ct_chol_factor6(double *s) {
   int i, j, k;
   for (j = 0; j < 6; ++j) {
     double v = s[6 * j + j];
@@ -71,6 +73,13 @@ static int ct_chol6(double *s, const double *b, double *x) {
       s[6 * i + j] = a / v;
     }
   }
+  return 0;
+}
+
+/* Cholesky solve of the SPD 6x6 system S x = b (S row-major, overwritten). 0 if S is PD. */
+static int ct_chol6(double *s, const double *b, double *x) {
+  int i, k;
+  if (ct_chol_factor6(s) != 0) return -1;
   for (i = 0; i < 6; ++i) {
     double a = b[i];
     for (k = 0; k < i; ++k) a -= s[6 * i + k] * x[k];
@@ -176,17 +185,37 @@ static int ct_qp(int m, const double *w_mat, const double *wrench, const double 
   }
   for (i = 0; i < 6 * m; ++i)
     if (!isfinite(w_mat[i])) return 2;
-  /* rank: eigenvalues of W W^T */
+  /* rank: eigenvalues of A = W W^T, after the sufficient test of rank_deficient():
+     1 / tr A^-1 > 2 rtol^2 tr A (tr A^-1 = |L^-1|_F^2 from the Cholesky factor L) */
   {
     signed char none[CT_MAXM];
-    double ones[CT_MAXM];
+    double ones[CT_MAXM], chol[36], trace = 0.0, inv_trace = 0.0;
+    int clear = 0;
     for (j = 0; j < m; ++j) {
       none[j] = 0;
       ones[j] = 1.0;
     }
     ct_gram(m, w_mat, ones, none, s);
-    ct_eig_range6(s, &lmin, &lmax);
-    if (lmin <= (CT_RANK_RTOL * CT_RANK_RTOL) * (lmax > 1e-300 ? lmax : 1e-300)) return 2;
+    for (i = 0; i < 6; ++i) trace += s[7 * i];
+    memcpy(chol, s, sizeof chol);
+    if (ct_chol_factor6(chol) == 0) {
+      double linv[36];
+      int c, r2;
+      memset(linv, 0, sizeof linv);
+      for (c = 0; c < 6; ++c) { /* column c of L^-1 by forward substitution */
+        for (r2 = c; r2 < 6; ++r2) {
+          double a = r2 == c ? 1.0 : 0.0;
+          for (k = c; k < r2; ++k) a -= chol[6 * r2 + k] * linv[6 * k + c];
+          linv[6 * r2 + c] = a / chol[7 * r2];
+          inv_trace += linv[6 * r2 + c] * linv[6 * r2 + c];
+        }
+      }
+      clear = inv_trace > 0.0 && 1.0 / inv_trace > 2.0 * CT_RANK_RTOL * CT_RANK_RTOL * trace;
+    }
+    if (!clear) {
+      ct_eig_range6(s, &lmin, &lmax);
+      if (lmin <= (CT_RANK_RTOL * CT_RANK_RTOL) * (lmax > 1e-300 ? lmax : 1e-300)) return 2;
+    }
   }
   /* equality-constrained minimum */
   ct_gram(m, w_mat, dinv, act, s);
@@ -337,6 +366,19 @@ CASADI_SYMBOL_EXPORT int NAME_tension_qp(int m, const double *W, const double *w
     const double *lo, const double *hi, const double *d, const double *f0, double tol,
     double *f, signed char *active, int *iterations) {
   return ct_qp(m, W, w, lo, hi, d, f0, tol, 20 * m + 20, f, active, iterations);
+}
+
+CASADI_SYMBOL_EXPORT int NAME_tension_qp_batch(int n, int m, const double *W, const double *w,
+    const double *lo, const double *hi, const double *d, const double *f0, double tol,
+    double *f, signed char *active, int *iterations, int *status) {
+  int k, worst = 0;
+  for (k = 0; k < n; ++k) {
+    int s = ct_qp(m, W + 6 * m * k, w + 6 * k, lo, hi, d, f0, tol, 20 * m + 20, f + m * k,
+                  active + m * k, iterations + k);
+    status[k] = s;
+    if (s != 0 && worst == 0) worst = s;
+  }
+  return worst;
 }
 
 static int NAME_tension_full(const double *q, const double *qd, const double *qdd,
@@ -509,6 +551,10 @@ class CTension:
         self._qp = getattr(self.lib, f"{name}_tension_qp")
         self._qp.restype = ctypes.c_int
         self._qp.argtypes = [ctypes.c_int] + [_DP] * 6 + [ctypes.c_double, _DP, _BP, _IP]
+        self._qp_batch = getattr(self.lib, f"{name}_tension_qp_batch")
+        self._qp_batch.restype = ctypes.c_int
+        self._qp_batch.argtypes = [ctypes.c_int, ctypes.c_int] + [_DP] * 6
+        self._qp_batch.argtypes += [ctypes.c_double, _DP, _BP, _IP, _IP]
 
     def solve(
         self,
@@ -552,7 +598,8 @@ class CTension:
         reference: np.ndarray,
         tol: float = TOL,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """The generic C QP on given W (N, 6, m) and w (N, 6): status, f, active, iterations."""
+        """The generic C QP on given W (N, 6, m) and w (N, 6) (one C call for the batch):
+        status, f, active, iterations. The robot's m need not be this m."""
         n, _, m = w_mat.shape
         wcm = np.ascontiguousarray(np.asarray(w_mat, dtype=float).transpose(0, 2, 1))
         wr = np.ascontiguousarray(wrench, dtype=float).reshape(n, 6)
@@ -563,18 +610,18 @@ class CTension:
         f = np.empty((n, m))
         active = np.empty((n, m), dtype=np.int8)
         iters = np.empty(n, dtype=np.intc)
-        status = np.empty(n, dtype=np.int8)
-        it = ctypes.c_int()
-        for k in range(n):
-            status[k] = self._qp(
-                m,
-                _ptr(wcm[k]),
-                _ptr(wr[k]),
-                *(_ptr(v) for v in vecs),
-                tol,
-                _ptr(f[k]),
-                _ptr(active[k], _BP),
-                ctypes.byref(it),
-            )
-            iters[k] = it.value
+        status = np.empty(n, dtype=np.intc)
+        self._qp_batch(
+            n,
+            m,
+            _ptr(wcm),
+            _ptr(wr),
+            *(_ptr(v) for v in vecs),
+            tol,
+            _ptr(f),
+            _ptr(active, _BP),
+            _ptr(iters, _IP),
+            _ptr(status, _IP),
+        )
+        status = status.astype(np.int8)
         return status, f, active, iters

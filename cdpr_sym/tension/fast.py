@@ -87,6 +87,68 @@ def _solve(s_mat: np.ndarray, rhs: np.ndarray) -> np.ndarray:
         return out
 
 
+def _rows2(value: np.ndarray | float, n: int, m: int) -> np.ndarray:
+    """Limits, weights or reference as (1, m) when shared by all poses, else (n, m)."""
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 2 and arr.shape[0] > 1:
+        return np.broadcast_to(arr, (n, m)).copy()
+    return np.broadcast_to(arr.reshape(-1)[-m:] if arr.ndim else arr, (1, m)).copy()
+
+
+def _take(arr: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    return arr if arr.shape[0] == 1 else arr[rows]
+
+
+def _at(arr: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    return arr[0, cols] if arr.shape[0] == 1 else arr[rows, cols]
+
+
+class _Work:
+    """The state of the poses still iterating (compacted as poses finish)."""
+
+    def __init__(
+        self,
+        w_mat: np.ndarray,
+        wrench: np.ndarray,
+        lo: np.ndarray,
+        hi: np.ndarray,
+        d: np.ndarray,
+        f0: np.ndarray,
+        idx: np.ndarray,
+    ) -> None:
+        k, _, m = w_mat.shape
+        self.W, self.w, self.lo, self.hi, self.d, self.f0 = w_mat, wrench, lo, hi, d, f0
+        self.dinv = 1.0 / d
+        self.idx = idx
+        # S_F = W_F D_F^-1 W_F^T, kept up to date by rank-one changes as limits come and go
+        self.S = (w_mat * self.dinv[:, None, :]) @ w_mat.transpose(0, 2, 1)
+        self.f = np.zeros((k, m))
+        self.act = np.zeros((k, m), dtype=np.int8)
+        self.u = np.zeros((k, m))
+        self.p = np.full(k, -1, dtype=np.int64)
+        self.sp = np.zeros(k)
+        self.up = np.zeros(k)
+        self.it = np.zeros(k, dtype=np.int64)
+        self.alive = np.ones(k, dtype=bool)
+
+    def retire(self, mask: np.ndarray) -> None:
+        """Mark rows as finished; compact once a fifth of the rows are finished (copying
+        every array at each step would cost more than computing on a few idle rows)."""
+        if not np.any(mask):
+            return
+        self.alive &= ~mask
+        if self.alive.size and np.count_nonzero(self.alive) < 0.8 * self.alive.size:
+            self.keep(self.alive)
+
+    def keep(self, mask: np.ndarray) -> None:
+        for name in ("W", "w", "S", "f", "act", "u", "p", "sp", "up", "it", "idx", "alive"):
+            setattr(self, name, getattr(self, name)[mask])
+        for name in ("lo", "hi", "d", "f0", "dinv"):
+            arr = getattr(self, name)
+            if arr.shape[0] > 1:
+                setattr(self, name, arr[mask])
+
+
 def _per_pose(value: np.ndarray | float, n: int, m: int) -> np.ndarray:
     return np.broadcast_to(np.asarray(value, dtype=float), (n, m))
 
@@ -133,11 +195,11 @@ def solve_qp(
     fscale = max([float(v.max()) for v in finite if v.size] + [1e-300])
     if fscale == 1e-300:
         fscale = 1.0
-    lo_s = _per_pose(lo, n, m) / fscale
-    hi_s = _per_pose(hi, n, m) / fscale
-    d = _per_pose(weights, n, m)
+    lo_s = _rows2(lo, n, m) / fscale
+    hi_s = _rows2(hi, n, m) / fscale
+    d = _rows2(weights, n, m)
     d = d / d.mean(axis=1, keepdims=True)
-    f0 = _per_pose(reference, n, m) / fscale
+    f0 = _rows2(reference, n, m) / fscale
     w_s = np.asarray(wrench, dtype=float).reshape(n, 6) / fscale
     max_iter = 20 * m + 20 if max_iter is None else max_iter
 
@@ -147,141 +209,144 @@ def solve_qp(
     bad[ok[rank_deficient(w_mat[ok])]] = True
     status[bad] = SINGULAR
 
-    f = np.full((n, m), np.nan)
-    act = np.zeros((n, m), dtype=np.int8)  # +1: f >= lo active, -1: f <= hi active
-    u = np.zeros((n, m))
+    act_out = np.zeros((n, m), dtype=np.int8)  # +1: f >= lo active, -1: f <= hi active
     conflict = np.zeros((n, m), dtype=np.int8)
     iterations = np.zeros(n, dtype=np.int64)
 
-    run = np.flatnonzero(~bad)
-    if run.size:
-        wr = w_mat[run]
-        dinv = 1.0 / d[run]
-        s_mat = (wr * dinv[:, None, :]) @ wr.transpose(0, 2, 1)
-        rhs = w_s[run] - np.einsum("nij,nj->ni", wr, f0[run])
-        lam = _solve(s_mat, rhs)
-        f[run] = f0[run] + dinv * np.einsum("nij,ni->nj", wr, lam)
+    # Working arrays hold only the poses still iterating; rows leave as they finish.
+    idx = np.flatnonzero(~bad)
+    ws = _Work(
+        w_mat[idx], w_s[idx], _take(lo_s, idx), _take(hi_s, idx), _take(d, idx), _take(f0, idx), idx
+    )
+    if idx.size:
+        rhs = ws.w - np.einsum("nij,nj->ni", ws.W, np.broadcast_to(ws.f0, (idx.size, m)))
+        lam = _solve(ws.S, rhs)
+        ws.f = ws.f0 + ws.dinv * np.einsum("nij,ni->nj", ws.W, lam)
         broken = ~np.all(np.isfinite(lam), axis=1)
-        status[run[broken]] = -1
-        run = run[~broken]
+        status[ws.idx[broken]] = -1
+        ws.keep(~broken)
 
-    p = np.full(n, -1, dtype=np.int64)
-    sp = np.zeros(n)
-    up = np.zeros(n)
-    while run.size:
-        # -- choose a violated limit for the poses without one -------------------------------
-        new = run[p[run] < 0]
-        if new.size:
-            fn = f[new]
-            viol_lo = lo_s[new] - fn
-            viol_hi = fn - hi_s[new]
+    while np.any(ws.alive):
+        k = ws.idx.size
+        kr = np.arange(k)
+        # -- choose the most violated limit for the poses without one ------------------------
+        new = (ws.p < 0) & ws.alive
+        if np.any(new):
+            viol_lo = ws.lo - ws.f
+            viol_hi = ws.f - ws.hi
             viol = np.maximum(viol_lo, viol_hi)
-            viol[act[new] != 0] = -np.inf
+            viol[ws.act != 0] = -np.inf
             j = np.argmax(viol, axis=1)
-            vmax = viol[np.arange(new.size), j]
-            done = vmax <= tol
-            rows = new[~done]
-            jj = j[~done]
-            p[rows] = jj
-            sp[rows] = np.where(viol_lo[~done, jj] >= viol_hi[~done, jj], 1.0, -1.0)
-            up[rows] = 0.0
-            run = run[p[run] >= 0]
-            if not run.size:
-                break
-        over = iterations[run] >= max_iter
+            vmax = viol[kr, j]
+            done = new & (vmax <= tol)
+            choose = new & ~done
+            ws.p[choose] = j[choose]
+            lo_side = viol_lo[kr, j] >= viol_hi[kr, j]
+            ws.sp[choose] = np.where(lo_side[choose], 1.0, -1.0)
+            ws.up[choose] = 0.0
+            if np.any(done):
+                act_out[ws.idx[done]] = ws.act[done]
+                ws.retire(done)
+                if not np.any(ws.alive):
+                    break
+        over = (ws.it >= max_iter) & ws.alive
         if np.any(over):
-            status[run[over]] = -1
-            run = run[~over]
-            if not run.size:
+            status[ws.idx[over]] = -1
+            ws.retire(over)
+            if not np.any(ws.alive):
                 break
-        iterations[run] += 1
+        alive = ws.alive
+        kr = np.arange(ws.idx.size)
+        ws.it += alive
+        iterations[ws.idx[alive]] = ws.it[alive]
 
-        # -- step direction -----------------------------------------------------------------
-        k_rows = np.arange(run.size)
-        wr = w_mat[run]
-        ar = act[run]
-        dinv = 1.0 / d[run]
-        dinv_f = dinv * (ar == 0)
-        pr = p[run]
-        spr = sp[run]
-        s_mat = (wr * dinv_f[:, None, :]) @ wr.transpose(0, 2, 1)
-        w_p = wr[k_rows, :, pr]
-        x = _solve(s_mat, w_p)
-        dinv_p = dinv[k_rows, pr]
-        nu = -(spr * dinv_p)[:, None] * x
-        wt_nu = np.einsum("nij,ni->nj", wr, nu)
-        z = dinv_f * wt_nu
-        z[k_rows, pr] += spr * dinv_p
-        zn = spr * z[k_rows, pr]
+        # -- step direction (Goldfarb-Idnani) ----------------------------------------------------
+        p, sp = ws.p, ws.sp
+        w_p = ws.W[kr, :, p]
+        x = _solve(ws.S, w_p)
+        dinv_p = _at(ws.dinv, kr, p)
+        nu = -(sp * dinv_p)[:, None] * x
+        wt_nu = np.einsum("nij,ni->nj", ws.W, nu)
+        free = ws.act == 0
+        z = np.where(free, ws.dinv * wt_nu, 0.0)
+        z[kr, p] += sp * dinv_p
+        zn = sp * z[kr, p]
         dependent = zn <= DEPENDENT_TOL * dinv_p
-        r = ar * wt_nu
+        r = ws.act * wt_nu
         eps_r = 1e-12 * np.maximum(1.0, np.abs(r).max(axis=1))
         pos = r > eps_r[:, None]
-        ur = u[run]
         with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = np.where(pos, ur / np.where(pos, r, 1.0), np.inf)
-        k = np.argmin(ratio, axis=1)
-        t1 = ratio[k_rows, k]
-        bound_p = np.where(spr > 0, lo_s[run, pr], hi_s[run, pr])
-        viol_p = spr * (bound_p - f[run, pr])
+            ratio = np.where(pos, ws.u / np.where(pos, r, 1.0), np.inf)
+        kk = np.argmin(ratio, axis=1)
+        t1 = ratio[kr, kk]
+        bound_p = np.where(sp > 0, _at(ws.lo, kr, p), _at(ws.hi, kr, p))
+        viol_p = sp * (bound_p - ws.f[kr, p])
         with np.errstate(divide="ignore", invalid="ignore"):
             t2 = np.where(dependent, np.inf, viol_p / np.where(dependent, 1.0, zn))
 
         # Farkas test when no active multiplier decreases (t1 = inf): with g = D z,
         # s_p e_p = sum_j r_j s_j e_j - W^T nu + g, so every f in the box with W f = w and
-        # the active limits satisfied has s_p (f_p - f(x)_p) <= g^T (f - x) <= bound.
+        # the active limits satisfied has s_p (f_p - x_p) <= g^T (f - x) <= bound.
         no_drop = ~np.isfinite(t1)
-        g = d[run] * z
-        xr = f[run]
+        g = ws.d * z
         with np.errstate(invalid="ignore"):
-            gain = np.where(g > 0, g * (hi_s[run] - xr), np.where(g < 0, g * (lo_s[run] - xr), 0))
+            gain = np.where(g > 0, g * (ws.hi - ws.f), np.where(g < 0, g * (ws.lo - ws.f), 0))
         bound = gain.sum(axis=1)
         infeasible = no_drop & (viol_p > bound)
         stuck = (no_drop & ~infeasible & dependent) | ~np.all(np.isfinite(x), axis=1)
-        infeasible &= ~stuck
+        infeasible &= ~stuck & alive
+        stuck &= alive
         if np.any(infeasible):
-            rows = run[infeasible]
+            rows = ws.idx[infeasible]
             status[rows] = INFEASIBLE
             neg = r[infeasible] < -eps_r[infeasible, None]
-            conflict[rows] = np.where(neg, -ar[infeasible], 0)
-            conflict[rows, pr[infeasible]] = -spr[infeasible].astype(np.int8)
+            conflict[rows] = np.where(neg, -ws.act[infeasible], 0)
+            conflict[rows, p[infeasible]] = -sp[infeasible].astype(np.int8)
         if np.any(stuck):
-            status[run[stuck]] = -1
-        infeasible = infeasible | stuck
+            status[ws.idx[stuck]] = -1
 
-        step = ~infeasible
-        t = np.minimum(t1, t2)[step]
-        rows = run[step]
-        f[rows] += t[:, None] * z[step]
-        u[rows] = ur[step] - t[:, None] * r[step]
-        up[rows] += t
-        full = (t2 <= t1)[step]
-        add = rows[full]
-        pa = pr[step][full]
-        act[add, pa] = sp[add].astype(np.int8)
-        u[add, pa] = up[add]
-        f[add, pa] = bound_p[step][full]
-        p[add] = -1
-        drop = rows[~full]
-        kd = k[step][~full]
-        act[drop, kd] = 0
-        u[drop, kd] = 0.0
-        run = run[~infeasible]
+        # -- the step: t = min(t1, t2); full step adds p, partial step drops kk ---------------
+        step = alive & ~(infeasible | stuck)
+        t = np.where(step, np.minimum(t1, t2), 0.0)
+        # rows that do not step are finished (or retired before): their state is not read
+        ws.f += t[:, None] * z
+        ws.u -= t[:, None] * r
+        ws.up += t
+        full = step & (t2 <= t1)
+        rows = np.flatnonzero(full)
+        if rows.size:
+            pa = p[rows]
+            ws.act[rows, pa] = ws.sp[rows].astype(np.int8)
+            ws.u[rows, pa] = ws.up[rows]
+            ws.f[rows, pa] = bound_p[rows]
+            wp = w_p[rows]
+            ws.S[rows] -= dinv_p[rows, None, None] * (wp[:, :, None] * wp[:, None, :])
+            ws.p[rows] = -1
+        rows = np.flatnonzero(step & ~full)
+        if rows.size:
+            kd = kk[rows]
+            ws.act[rows, kd] = 0
+            ws.u[rows, kd] = 0.0
+            wk = ws.W[rows, :, kd]
+            ws.S[rows] += _at(ws.dinv, rows, kd)[:, None, None] * (wk[:, :, None] * wk[:, None, :])
+        ws.retire(alive & ~step)
 
     # -- polish: the exact subproblem solution of the final active set ------------------------
+    f = np.full((n, m), np.nan)
     good = np.flatnonzero(status == OPTIMAL)
     if good.size:
         wr = w_mat[good]
-        ag = act[good]
-        fixed = np.where(ag > 0, lo_s[good], np.where(ag < 0, hi_s[good], 0.0))
+        ag = act_out[good]
+        lo_g, hi_g, d_g, f0_g = (_take(v, good) for v in (lo_s, hi_s, d, f0))
+        fixed = np.where(ag > 0, lo_g, np.where(ag < 0, hi_g, 0.0))
         free = ag == 0
-        dinv_f = free / d[good]
-        base = np.where(free, f0[good], fixed)
+        dinv_f = free / d_g
+        base = np.where(free, f0_g, fixed)
         s_mat = (wr * dinv_f[:, None, :]) @ wr.transpose(0, 2, 1)
         rhs = w_s[good] - np.einsum("nij,nj->ni", wr, base)
         lam = _solve(s_mat, rhs)
         f[good] = base + dinv_f * np.einsum("nij,ni->nj", wr, lam)
         status[good[~np.all(np.isfinite(lam), axis=1)]] = -1
     f[status != OPTIMAL] = np.nan
-    active = np.where(status[:, None] == OPTIMAL, -act, conflict).astype(np.int8)
+    active = np.where(status[:, None] == OPTIMAL, -act_out, conflict).astype(np.int8)
     return QPSolution(f * fscale, status, active, iterations)

@@ -258,11 +258,29 @@ def euler_singular(q: np.ndarray) -> np.ndarray:
 def rank_deficient(w: np.ndarray) -> np.ndarray:
     """Mask of wrench matrices (N, 6, m) with sigma_min <= :data:`RANK_RTOL` sigma_max.
 
-    Uses the eigenvalues of W W^T (sigma^2); their absolute accuracy, about 1e-16 sigma_max^2,
-    is far below the threshold RANK_RTOL^2 sigma_max^2 = 1e-14 sigma_max^2.
+    Decided on A = W W^T (eigenvalues sigma^2). A cheap sufficient test clears most poses:
+    lambda_max <= tr A and lambda_min >= 1 / tr A^-1, so 1 / tr A^-1 > 2 RANK_RTOL^2 tr A
+    proves full rank (the factor 2 covers rounding in tr A^-1). The other poses get the
+    eigenvalues of A (numpy.linalg.eigvalsh), whose absolute accuracy, about 1e-16
+    sigma_max^2, is far below the threshold RANK_RTOL^2 sigma_max^2 = 1e-14 sigma_max^2.
     """
-    ev = np.linalg.eigvalsh(w @ w.transpose(0, 2, 1))
-    return ev[:, 0] <= (RANK_RTOL**2) * np.maximum(ev[:, -1], 1e-300)
+    a = w @ w.transpose(0, 2, 1)
+    n = a.shape[0]
+    undecided = np.ones(n, dtype=bool)
+    try:
+        inv_trace = np.trace(np.linalg.inv(a), axis1=1, axis2=2)
+        trace = np.trace(a, axis1=1, axis2=2)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            clear = (inv_trace > 0) & (1.0 / inv_trace > 2.0 * RANK_RTOL**2 * trace)
+        undecided = ~clear
+    except np.linalg.LinAlgError:
+        pass
+    out = np.zeros(n, dtype=bool)
+    rows = np.flatnonzero(undecided)
+    if rows.size:
+        ev = np.linalg.eigvalsh(a[rows])
+        out[rows] = ev[:, 0] <= (RANK_RTOL**2) * np.maximum(ev[:, -1], 1e-300)
+    return out
 
 
 class CableWrench:
