@@ -35,8 +35,10 @@ from cdpr_sym.tension.structure import wrench_closure
 
 CRITERIA = ("wrench-feasible", "wrench-closure")
 
-#: Poses per task; below 2 chunks the pool is not worth starting.
+#: Poses per chunk in this process; with a pool, about four tasks per worker of at least this.
 CHUNK = 2048
+#: Below this many poses the default is to evaluate in this process.
+MIN_POOL_POSES = 8192
 
 
 @dataclasses.dataclass
@@ -145,7 +147,8 @@ def compute(
     criterion : str
         ``wrench-feasible`` (default) or ``wrench-closure``.
     processes : int, optional
-        Worker processes (default ``os.cpu_count()``; 1 evaluates in this process).
+        Worker processes (default ``os.cpu_count()`` from :data:`MIN_POOL_POSES` poses on,
+        else 1; 1 evaluates in this process).
     progress : callable, optional
         Called with the fraction done as chunks finish (e.g.
         :class:`cdpr_sym.cli.common.ProgressBar`).
@@ -156,8 +159,11 @@ def compute(
     start = time.perf_counter()
     poses = grid_poses(x, y, z, orientation)
     n = poses.shape[0]
-    chunks = [poses[i : i + CHUNK] for i in range(0, n, CHUNK)]
     workers = processes if processes is not None else (os.cpu_count() or 1)
+    if processes is None and n < MIN_POOL_POSES:
+        workers = 1  # a pool costs tens of milliseconds: not worth it for small grids
+    size = CHUNK if workers == 1 else int(np.clip(-(-n // (4 * workers)), CHUNK, 8 * CHUNK))
+    chunks = [poses[i : i + size] for i in range(0, n, size)]
     workers = max(1, min(workers, len(chunks)))
     parts: list[np.ndarray] = []
     done = 0
