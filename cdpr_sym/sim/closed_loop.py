@@ -107,6 +107,13 @@ class SimulationResult:
         }
 
 
+def measurement_noise(steps: int, sigma: float, seed: int) -> np.ndarray:
+    """The noise added to the measured q at each step, (steps, 6), Gaussian and seeded."""
+    if sigma == 0:
+        return np.zeros((steps, 6))
+    return np.random.default_rng(seed + 1).normal(scale=sigma, size=(steps, 6))
+
+
 def simulate(
     spec: RobotSpec,
     controller: str,
@@ -124,6 +131,7 @@ def simulate(
     rbf_input: str = "error",
     progress: Callable[[float], None] | None = None,
     exact_model: CdprModel | None = None,
+    tension_backend: str = "auto",
 ) -> SimulationResult:
     """Run one closed-loop simulation.
 
@@ -160,6 +168,8 @@ def simulate(
         Called with the fraction done, about a hundred times.
     exact_model : CdprModel, optional
         The true model if already built.
+    tension_backend : {"auto", "c", "python"}
+        The tension solver's implementation (see :class:`TensionStage`).
     """
     gains = gains or RNACGains()
     duration = scenario.duration if duration is None else duration
@@ -173,8 +183,8 @@ def simulate(
     )
     ctrl = BufferedFunction(law.function)
     plant = BufferedFunction(Plant(exact, winch=winch).step_function)
-    tension = TensionStage(spec)
-    rng = np.random.default_rng(seed + 1)
+    tension = TensionStage(spec, tension_backend, exact)
+    noise_q = measurement_noise(steps, noise, seed)
 
     m = spec.num_cables
     t_log = np.arange(steps + 1) * dt
@@ -199,12 +209,12 @@ def simulate(
         t = k * dt
         ref = scenario.reference(t)
         q_log[k], ref_log[k] = x[:6], ref[0]
-        c_q[:, 0] = x[:6] + rng.normal(scale=noise, size=6) if noise else x[:6]
+        c_q[:, 0] = x[:6] + noise_q[k]
         c_qd[:, 0] = x[6:]
         c_ref[:, 0], c_refd[:, 0], c_refdd[:, 0] = ref
         ctrl()
         c_theta[...] = c_theta_next
-        f, saturated = tension(c_w, c_wrench[:, 0])
+        f, saturated = tension(c_w, c_wrench)
         f_log[k], sat_log[k] = f, saturated
         if w_log is not None:
             w_log[k] = c_theta[:n_weights, 0].reshape(6, -1)

@@ -1,17 +1,31 @@
 """Tensions applied in the closed loop: within [fmin, fmax] always, exact where possible.
 
-The exact problem is the tension module's (W f = w_c, fmin <= f <= fmax, midpoint objective).
-Where it has no solution, the closest feasible tensions are applied: the least-squares
-problem min |W f - w_c|^2 subject to fmin <= f <= fmax (bounded-variable least squares), and the
-step is reported as saturated.
+Each control period solves the tension problem of the tension module (paper eqs 11-15) with
+the midpoint objective: min sum (f_i - (fmin_i + fmax_i)/2)^2 s.t. W f = w_c,
+fmin <= f <= fmax, by its dual active-set solver (the C one through ctypes when a compiler is
+available, else the numpy one). Where no such f exists the closest feasible tensions are
+applied, the bounded least-squares problem
+
+    min |W f - w_c|^2 + mu |f - f_mid|^2   s.t.   fmin <= f <= fmax,
+
+and the step counts as saturated. It is posed for the same solver with the slack s = W f - w_c
+as extra unbounded variables, [W, -I] [f; s] = w_c with weights [mu, ..., 1, ...]: always
+feasible, and the tiny mu = 1e-9 only picks the tensions nearest the midpoint among the
+least-squares minimisers.
 """
 
 from __future__ import annotations
 
+import ctypes
+
 import numpy as np
-from scipy.optimize import lsq_linear
 
 from cdpr_sym.robot import RobotSpec
+from cdpr_sym.tension.fast import TOL, solve_qp
+from cdpr_sym.tension.problem import OPTIMAL
+
+#: Weight of the midpoint term in the closest-feasible (saturated) problem.
+SATURATION_MU = 1e-9
 
 
 class TensionStage:
@@ -21,29 +35,88 @@ class TensionStage:
     ----------
     spec : RobotSpec
         The robot (its limits).
+    backend : {"auto", "c", "python"}
+        The C solver (compiled once and cached) or the numpy one; ``auto`` takes C when a C
+        compiler is available.
     """
 
-    def __init__(self, spec: RobotSpec) -> None:
-        self.fmin = spec.fmin.copy()
-        self.fmax = spec.fmax.copy()
-        self.midpoint = 0.5 * (self.fmin + self.fmax)
+    def __init__(self, spec: RobotSpec, backend: str = "auto", model=None) -> None:
+        m = spec.num_cables
+        self.m = m
+        self.fmin = np.ascontiguousarray(spec.fmin, dtype=float)
+        self.fmax = np.ascontiguousarray(spec.fmax, dtype=float)
+        self.mid = 0.5 * (self.fmin + self.fmax)
+        self.ones = np.ones(m)
+        inf = np.full(6, np.inf)
+        self.lo_ext = np.concatenate([self.fmin, -inf])
+        self.hi_ext = np.concatenate([self.fmax, inf])
+        self.d_ext = np.concatenate([np.full(m, SATURATION_MU), np.ones(6)])
+        self.f0_ext = np.concatenate([self.mid, np.zeros(6)])
+        self.w_ext = np.zeros((6, m + 6), order="F")
+        self.w_ext[:, m:] = -np.eye(6)
+        self._f = np.zeros(m + 6)
+        self._active = np.zeros(m + 6, dtype=np.int8)
+        self._iterations = ctypes.c_int(0)
+        self._qp = None
+        self._pointers: dict[int, object] = {}
+        if backend not in ("auto", "c", "python"):
+            raise ValueError(f"backend must be auto, c or python, got {backend!r}")
+        if backend != "python":
+            try:
+                from cdpr_sym.tension.csolver import CTension
+
+                lib = CTension(spec, model).lib
+                self._qp = getattr(lib, f"{spec.name}_tension_qp")
+                self._qp.restype = ctypes.c_int
+                vp = ctypes.c_void_p
+                self._qp.argtypes = [ctypes.c_int] + [vp] * 6 + [ctypes.c_double, vp, vp, vp]
+            except Exception:  # noqa: BLE001 - no compiler: the numpy solver does the same
+                if backend == "c":
+                    raise
+        self.backend = "c" if self._qp is not None else "python"
 
     def __call__(self, W: np.ndarray, wrench: np.ndarray) -> tuple[np.ndarray, bool]:
-        """(f, saturated): tensions in [fmin, fmax] and whether W f = w_c was unreachable."""
-        f = self.exact(W, wrench)
-        if f is not None:
+        """(f, saturated): tensions in [fmin, fmax] and whether W f = w_c was unreachable.
+
+        ``W`` is 6 x m (any memory order), ``wrench`` the 6-vector w_c.
+        """
+        m = self.m
+        status, f = self._solve(W, wrench, self.fmin, self.fmax, self.ones, self.mid, m)
+        if status == OPTIMAL:
             return f, False
-        return self.closest(W, wrench), True
+        self.w_ext[:, :m] = W
+        _, f = self._solve(
+            self.w_ext, wrench, self.lo_ext, self.hi_ext, self.d_ext, self.f0_ext, m + 6
+        )
+        return np.clip(f[:m], self.fmin, self.fmax), True
 
-    def exact(self, W: np.ndarray, wrench: np.ndarray) -> np.ndarray | None:
-        """Midpoint-optimal tensions with W f = w_c inside the limits, or None if none exist."""
-        f = self.closest(W, wrench)
-        scale = max(float(np.abs(wrench).max()), float(self.fmax.max()))
-        if np.abs(W @ f - wrench).max() <= 1e-8 * scale:
-            return f
-        return None
+    def _solve(self, W, wrench, lo, hi, d, f0, n):
+        if self._qp is None:
+            sol = solve_qp(W[None], np.asarray(wrench)[None], lo, hi, d, f0)
+            return int(sol.status[0]), sol.f[0]
+        ptr = self._pointer
+        status = self._qp(
+            n,
+            ptr(np.asfortranarray(W, dtype=float)),
+            ptr(np.ascontiguousarray(wrench, dtype=float)),
+            ptr(lo),
+            ptr(hi),
+            ptr(d),
+            ptr(f0),
+            TOL,
+            ptr(self._f),
+            ptr(self._active),
+            ctypes.byref(self._iterations),
+        )
+        return int(status), self._f[:n].copy()
 
-    def closest(self, W: np.ndarray, wrench: np.ndarray) -> np.ndarray:
-        """argmin |W f - w_c| over fmin <= f <= fmax (scipy's bounded least squares)."""
-        res = lsq_linear(W, wrench, bounds=(self.fmin, self.fmax), method="bvls", tol=1e-12)
-        return np.clip(res.x, self.fmin, self.fmax)
+    def _pointer(self, arr: np.ndarray):
+        """A ctypes pointer to arr's data, cached: the loop passes the same buffers each step."""
+        key = arr.ctypes.data
+        ptr = self._pointers.get(key)
+        if ptr is None:
+            ptr = arr.ctypes.data_as(ctypes.c_void_p)
+            if len(self._pointers) < 64:
+                self._pointers[key] = (ptr, arr)
+            return ptr
+        return ptr[0]
