@@ -4,7 +4,8 @@ Compared, side by side in one run, for random robots with m = 8, 16, 32 cables:
 
 (a) the CasADi SX Functions of CdprModel called from Python, one pose at a time (DM -> numpy);
 (b) the compiled library (cdpr_sym.codegen.load) called from Python, one pose at a time;
-(c) the compiled library's batch evaluation: N poses in one C call per function;
+(c) the compiled library's batch evaluation: N poses in one C call per function, with new
+    output arrays at each call, and (c') with ``out=`` reusing the previous call's arrays;
 (d) Pinocchio's crba + rnea from Python, one pose at a time, for the same rigid body (a
     Translation + SphericalZYX joint chain). Pinocchio has no cables: (d) computes M and
     C q' + G only, so the table also gives (b) and (c) for M + C q' + G alone.
@@ -156,6 +157,19 @@ def time_robot(spec: RobotSpec, out: Path, args: argparse.Namespace) -> dict[str
     def batch_rigid() -> None:
         c_mass.batch(q), c_cqd.batch(q, qd), c_grav.batch(q)
 
+    outs = [c_len.batch(q), c_jac.batch(q), c_mass.batch(q), c_cqd.batch(q, qd), c_grav.batch(q)]
+
+    def batch_reused() -> None:
+        c_len.batch(q, out=outs[0]), c_jac.batch(q, out=outs[1]), c_mass.batch(q, out=outs[2])
+        c_cqd.batch(q, qd, out=outs[3]), c_grav.batch(q, out=outs[4])
+
+    def batch_rigid_reused() -> None:
+        c_mass.batch(q, out=outs[2]), c_cqd.batch(q, qd, out=outs[3])
+        c_grav.batch(q, out=outs[4])
+
+    for warm in (batch_all, batch_reused, batch_rigid, batch_rigid_reused):
+        warm()
+
     qp = np.ascontiguousarray(qs[:, PIN_ORDER])
     vp = np.ascontiguousarray(qds[:, PIN_ORDER])
     zero = np.zeros(6)
@@ -170,9 +184,11 @@ def time_robot(spec: RobotSpec, out: Path, args: argparse.Namespace) -> dict[str
         "a": best(sx_loop, args.repeat) * per,
         "b": best(compiled_loop, args.repeat) * per,
         "c": best(batch_all, 3 * args.repeat) * 1e6 / args.poses,
+        "c_reused": best(batch_reused, 3 * args.repeat) * 1e6 / args.poses,
         "d": best(pinocchio_loop, args.repeat) * per,
         "b_rigid": best(compiled_rigid_loop, args.repeat) * per,
         "c_rigid": best(batch_rigid, 3 * args.repeat) * 1e6 / args.poses,
+        "c_rigid_reused": best(batch_rigid_reused, 3 * args.repeat) * 1e6 / args.poses,
     }
 
 
@@ -232,13 +248,15 @@ def main(argv: list[str] | None = None) -> int:
         print()
         print(
             "| m | (a) SX per pose | (b) compiled per pose | (c) batch in C | "
-            "(d) Pinocchio crba+rnea* | (a)/(b) | (a)/(c) | (a)/(d) |"
+            "(c') batch in C, out= reused | (d) Pinocchio crba+rnea* | (a)/(b) | (a)/(c) | "
+            "(a)/(c') |"
         )
-        print("|---|---|---|---|---|---|---|---|")
+        print("|---|---|---|---|---|---|---|---|---|")
         for m, r in rows.items():
             print(
-                f"| {m} | {r['a']:.1f} | {r['b']:.2f} | {r['c']:.3f} | {r['d']:.2f} | "
-                f"{r['a'] / r['b']:.1f} | {r['a'] / r['c']:.0f} | {r['a'] / r['d']:.1f} |"
+                f"| {m} | {r['a']:.1f} | {r['b']:.2f} | {r['c']:.3f} | {r['c_reused']:.3f} | "
+                f"{r['d']:.2f} | {r['a'] / r['b']:.1f} | {r['a'] / r['c']:.0f} | "
+                f"{r['a'] / r['c_reused']:.0f} |"
             )
         print()
         print(
@@ -247,27 +265,28 @@ def main(argv: list[str] | None = None) -> int:
         )
         print()
         print(
-            "| m | (b) compiled per pose, M + C q' + G | (c) batch in C, M + C q' + G | "
-            "(d) Pinocchio crba+rnea | (d)/(b) | (d)/(c) |"
+            "| m | (b) compiled per pose | (c) batch in C | (c') batch, out= reused | "
+            "(d) Pinocchio crba+rnea | (d)/(b) | (d)/(c) | (d)/(c') |"
         )
-        print("|---|---|---|---|---|---|")
+        print("|---|---|---|---|---|---|---|---|")
         for m, r in rows.items():
             print(
-                f"| {m} | {r['b_rigid']:.2f} | {r['c_rigid']:.3f} | {r['d']:.2f} | "
-                f"{r['d'] / r['b_rigid']:.2f} | {r['d'] / r['c_rigid']:.1f} |"
+                f"| {m} | {r['b_rigid']:.2f} | {r['c_rigid']:.3f} | {r['c_rigid_reused']:.3f} | "
+                f"{r['d']:.2f} | {r['d'] / r['b_rigid']:.2f} | {r['d'] / r['c_rigid']:.1f} | "
+                f"{r['d'] / r['c_rigid_reused']:.1f} |"
             )
         ms = np.array(list(rows), dtype=float)
-        cs = np.array([rows[m]["c"] for m in rows])
         if len(ms) >= 2:
-            slope, intercept = np.polyfit(ms, cs, 1)
-            fit = np.abs(np.polyval([slope, intercept], ms) - cs).max()
             print()
-            print(
-                f"(c) against m: {intercept:.3f} + {slope:.4f} m us per pose (largest deviation "
-                f"from the line {fit:.3f} us); (c) at m = {int(ms[-1])} / at m = {int(ms[0])}: "
-                f"{cs[-1] / cs[0]:.2f} (m ratio {ms[-1] / ms[0]:.0f})"
-            )
-
+            for key, label in (("c", "(c)"), ("c_reused", "(c')")):
+                cs = np.array([rows[m][key] for m in rows])
+                slope, intercept = np.polyfit(ms, cs, 1)
+                fit = np.abs(np.polyval([slope, intercept], ms) - cs).max()
+                print(
+                    f"{label} against m: {intercept:.3f} + {slope:.4f} m us per pose (largest "
+                    f"deviation from the line {fit:.3f} us); at m = {int(ms[-1])} / at "
+                    f"m = {int(ms[0])}: {cs[-1] / cs[0]:.2f} (m ratio {ms[-1] / ms[0]:.0f})"
+                )
         print()
         print("Codegen + compile (cold: empty cache) and cached re-runs (seconds):")
         print()

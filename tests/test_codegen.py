@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import shutil
 import subprocess
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -46,7 +47,7 @@ def spec_of(name: str) -> RobotSpec:
 
 
 @pytest.fixture(scope="module")
-def cache_dir(tmp_path_factory: pytest.TempPathFactory):
+def cache_dir(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
     path = tmp_path_factory.mktemp("cache")
     patch = pytest.MonkeyPatch()
     patch.setenv("CDPR_SYM_CACHE", str(path))
@@ -55,7 +56,9 @@ def cache_dir(tmp_path_factory: pytest.TempPathFactory):
 
 
 @pytest.fixture(scope="module", params=ROBOTS)
-def built(request: pytest.FixtureRequest, tmp_path_factory, cache_dir: Path) -> Built:
+def built(
+    request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory, cache_dir: Path
+) -> Built:
     """One robot generated and compiled (once per module) and loaded back."""
     spec = spec_of(request.param)
     model = CdprModel(spec)
@@ -67,7 +70,14 @@ def built(request: pytest.FixtureRequest, tmp_path_factory, cache_dir: Path) -> 
     )
 
 
-def random_inputs(name: str, port: Port, spec: RobotSpec, q: np.ndarray, qd: np.ndarray, rng):
+def random_inputs(
+    name: str,
+    port: Port,
+    spec: RobotSpec,
+    q: np.ndarray,
+    qd: np.ndarray,
+    rng: np.random.Generator,
+) -> np.ndarray:
     """N random values of one input, shaped (N, ...) as the batch call takes them."""
     n = q.shape[0]
     if name == "q":
@@ -307,8 +317,31 @@ def test_batch_broadcast_and_shapes(ipanema1_out: Path) -> None:
         lib.coriolis_qd(q[0], qdot=qd0)
 
 
+def test_batch_out_reuses_arrays(ipanema1_out: Path) -> None:
+    """batch(..., out=previous result) overwrites and returns the same arrays, with the values
+    a fresh call gives; arrays of the wrong shape or layout are refused."""
+    lib = load(ipanema1_out)
+    model = CdprModel(load_robot("ipanema1"))
+    q1, _ = random_states(model, 6, seed=11)
+    q2, _ = random_states(model, 6, seed=12)
+    first = lib.jacobian.batch(q1)
+    again = lib.jacobian.batch(q2, out=first)
+    assert again is first
+    np.testing.assert_array_equal(again, np.stack([model.jacobian(q) for q in q2]))
+    rbf = lib.rbf.batch(np.zeros((6, 2)), np.zeros(14), np.ones(14), np.ones(7))
+    rbf2 = lib.rbf.batch(np.ones((6, 2)), np.zeros(14), np.ones(14), np.ones(7), out=rbf)
+    assert all(a is b for a, b in zip(rbf, rbf2, strict=True))
+    np.testing.assert_array_equal(rbf2[1][0], lib.rbf([1, 1], [0] * 14, [1] * 14, [1] * 7)[1])
+    with pytest.raises(InputError, match="must be an array returned by batch"):
+        lib.jacobian.batch(q1, out=np.zeros((6, 8, 6)))  # C-ordered, not CasADi's layout
+    with pytest.raises(InputError, match="must be an array returned by batch"):
+        lib.jacobian.batch(q1[:5], out=first)
+    with pytest.raises(InputError, match="needs 4 arrays"):
+        lib.rbf.batch(np.zeros((6, 2)), np.zeros(14), np.ones(14), np.ones(7), out=first)
+
+
 @pytest.fixture(scope="module")
-def ipanema1_out(tmp_path_factory, cache_dir: Path) -> Path:
+def ipanema1_out(tmp_path_factory: pytest.TempPathFactory, cache_dir: Path) -> Path:
     """IPAnema 1 built once more into its own folder (from the module's cache when the
     parametrised build ran first)."""
     out = tmp_path_factory.mktemp("ipanema1") / "out"
@@ -324,7 +357,7 @@ def test_loader_rejects_mismatches(ipanema1_out: Path, tmp_path: Path) -> None:
     path = folder / "manifest.json"
     original = json.loads(path.read_text())
 
-    def rejected(edit, match: str, spec: RobotSpec | None = None) -> None:
+    def rejected(edit: Callable[[dict], None], match: str, spec: RobotSpec | None = None) -> None:
         doc = json.loads(json.dumps(original))
         edit(doc)
         path.write_text(json.dumps(doc))

@@ -29,9 +29,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     add_robot_argument(p)
     p.add_argument("--out", required=True, metavar="DIR", help="output folder (must not be in use)")
-    p.add_argument(
-        "--force", action="store_true", help="replace DIR if it exists and is not empty"
-    )
+    p.add_argument("--force", action="store_true", help="replace DIR if it exists and is not empty")
     p.add_argument(
         "--no-compile",
         action="store_true",

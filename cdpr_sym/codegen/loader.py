@@ -239,11 +239,22 @@ class CompiledFunction:
         ]
         return self._finish(status, shaped)
 
-    def batch(self, *args: Any, **kwargs: Any) -> np.ndarray | tuple[np.ndarray, ...]:
+    def batch(
+        self, *args: Any, out: Any = None, **kwargs: Any
+    ) -> np.ndarray | tuple[np.ndarray, ...]:
         """Evaluate at N points in one C call.
 
         Each input is an array shaped (N,) + its point shape ((N, rows) for a vector, (N, rows,
         cols) for a matrix), or a single point's shape, used for every point.
+
+        Parameters
+        ----------
+        *args, **kwargs
+            The inputs, in order or by name.
+        out : numpy.ndarray or tuple of numpy.ndarray, optional
+            Arrays returned by an earlier ``batch`` call of this function with the same N, to
+            be overwritten and returned instead of allocating new ones (in a loop this avoids
+            the allocator returning and re-faulting megabytes of memory at every call).
 
         Returns
         -------
@@ -278,17 +289,46 @@ class CompiledFunction:
                 buffers.append(np.ascontiguousarray(arr))
             else:
                 buffers.append(np.ascontiguousarray(arr.transpose(0, 2, 1)))
-        outs = [np.empty((n, p.size)) for p in self.outputs]
+        if out is None:
+            outs = [np.empty((n, p.size)) for p in self.outputs]
+            shaped = [
+                o if p.cols == 1 else o.reshape(n, p.cols, p.rows).transpose(0, 2, 1)
+                for p, o in zip(self.outputs, outs, strict=True)
+            ]
+        else:
+            shaped = self._check_out(out, n)
+            outs = [
+                o if p.cols == 1 else o.transpose(0, 2, 1)
+                for p, o in zip(self.outputs, shaped, strict=True)
+            ]
         status = self._batch(
             ctypes.c_longlong(n),
             self._arg_type(*[b.ctypes.data for b in buffers]),
             self._res_type(*[o.ctypes.data for o in outs]),
         )
-        shaped = [
-            o if p.cols == 1 else o.reshape(n, p.cols, p.rows).transpose(0, 2, 1)
-            for p, o in zip(self.outputs, outs, strict=True)
-        ]
         return self._finish(status, shaped)
+
+    def _check_out(self, out: Any, n: int) -> list[np.ndarray]:
+        given = [out] if isinstance(out, np.ndarray) else list(out)
+        if len(given) != len(self.outputs):
+            raise InputError(
+                f"{self.symbol}.batch: out needs {len(self.outputs)} arrays, got {len(given)}"
+            )
+        for port, arr in zip(self.outputs, given, strict=True):
+            ok = isinstance(arr, np.ndarray)
+            base = arr.transpose(0, 2, 1) if ok and port.cols > 1 and arr.ndim == 3 else arr
+            if (
+                not ok
+                or arr.dtype != np.float64
+                or arr.shape != (n, *port.shape)
+                or not base.flags.c_contiguous
+                or not arr.flags.writeable
+            ):
+                raise InputError(
+                    f"{self.symbol}.batch: out for {port.name} must be an array returned by "
+                    f"batch for {n} points (shape {(n, *port.shape)})"
+                )
+        return given
 
 
 class CompiledModel:

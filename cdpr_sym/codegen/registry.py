@@ -123,6 +123,8 @@ def check_functions(robot_name: str, functions: dict[str, ca.Function]) -> None:
         ):
             if len(set(names)) != len(names):
                 raise ValueError(f"{function.name()}: repeated {kind} names {names}")
+            if kind == "input" and "out" in names:
+                raise ValueError(f"{function.name()}: 'out' is reserved (batch's out=)")
             for i in range(count):
                 if not sparsity(i).is_dense():
                     raise ValueError(f"{function.name()}: {kind} {names[i]!r} is not dense")
