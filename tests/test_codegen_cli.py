@@ -212,7 +212,7 @@ def test_bad_input(
 def test_force_refuses_current_folder(
     capsys: pytest.CaptureFixture, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """--force never replaces the current folder (or home, root, a parent of the cwd)."""
+    """The current folder (or home, root, a parent of the cwd) is never the output folder."""
     work = tmp_path / "work"
     work.mkdir()
     (work / "precious.txt").write_text("x")
@@ -220,6 +220,16 @@ def test_force_refuses_current_folder(
     status, _, err = codegen(capsys, "ipanema1", "--out", ".", "--force")
     assert status == 2 and "refusing to replace" in err
     assert (work / "precious.txt").read_text() == "x"
+    status, _, err = codegen(capsys, "ipanema1", "--out", "..", "--force")
+    assert status == 2 and "refusing to replace" in err
+    # an empty current folder cannot be replaced atomically either
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    monkeypatch.chdir(empty)
+    status, _, err = codegen(capsys, "ipanema1", "--out", ".")
+    assert status == 2 and "refusing to replace" in err
+    assert empty.is_dir() and list(empty.iterdir()) == []
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["empty", "work"]
 
 
 def test_cache_key_and_regeneration_in_place(tmp_path: Path) -> None:

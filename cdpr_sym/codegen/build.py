@@ -101,21 +101,20 @@ def _spec_and_model(robot: Any) -> tuple[RobotSpec, Any]:
 def _check_out(out: Path, force: bool) -> None:
     if out.exists() and not out.is_dir():
         raise InputError(f"--out {out}: exists and is not a folder")
-    if out.is_dir() and any(out.iterdir()):
-        if not force:
-            raise InputError(f"--out {out}: folder exists and is not empty (--force replaces it)")
-        resolved = out.resolve()
-        protected = {Path("/").resolve()}
-        try:
-            protected.add(Path.home().resolve())
-        except RuntimeError:  # no home folder known
-            pass
-        cwd = Path.cwd().resolve()
-        if resolved in protected or resolved == cwd or resolved in cwd.parents:
-            raise InputError(
-                f"--out {out}: refusing to replace {resolved} (the root, home or current folder "
-                "or one of its parents), even with --force"
-            )
+    resolved = out.resolve()
+    protected = {Path("/").resolve()}
+    try:
+        protected.add(Path.home().resolve())
+    except RuntimeError:  # no home folder known
+        pass
+    cwd = Path.cwd().resolve()
+    if resolved in protected or resolved == cwd or resolved in cwd.parents:
+        raise InputError(
+            f"--out {out}: refusing to replace {resolved} (the current folder, one of its "
+            "parents, the root or home): the output folder is replaced as a whole, give a new one"
+        )
+    if out.is_dir() and any(out.iterdir()) and not force:
+        raise InputError(f"--out {out}: folder exists and is not empty (--force replaces it)")
 
 
 def _new_folder(parent: Path, stem: str) -> Path:
