@@ -235,3 +235,23 @@ def test_simulate_refuses_a_non_empty_out(tmp_path: Path, capsys) -> None:
     status = main(["simulate", "ipanema1", "--duration", "0.01", "--out", str(tmp_path)])
     assert status == 2 and "not empty" in capsys.readouterr().err
     assert (tmp_path / "keep.txt").read_text() == "precious"
+
+
+@pytest.mark.parametrize(
+    ("robot", "controller", "scenario", "options"),
+    [
+        ("ipanema2", "rnac", "step-z", {"mismatch": 0.2, "noise": 1e-4}),
+        ("cogiro", "pd", "track-xy", {"mismatch": 0.1}),
+    ],
+)
+def test_compiled_c_loop_equals_the_python_loop(robot, controller, scenario, options) -> None:
+    """The generated-C closed loop (law + tension solver + RK4 in one C function, compiled by
+    the system cc) reproduces the Python loop, saturated steps included."""
+    py = run(robot, controller, scenario, duration=3.0, **options)
+    c = run(robot, controller, scenario, duration=3.0, loop="c", **options)
+    np.testing.assert_allclose(c.q, py.q, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(c.tensions, py.tensions, rtol=1e-10, atol=1e-9)
+    np.testing.assert_array_equal(c.saturated, py.saturated)
+    if controller == "rnac":
+        assert py.saturated.sum() > 0  # the fallback path is exercised too
+        np.testing.assert_allclose(c.weights, py.weights, rtol=0, atol=1e-12)

@@ -96,6 +96,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=1.0,
         help="initial centres over [-span, span] per input (default 1)",
     )
+    p.add_argument(
+        "--loop",
+        choices=["python", "c"],
+        default="python",
+        help="run the loop in Python (default) or as one generated, compiled C function",
+    )
     p.add_argument("--out", metavar="DIR", help="write CSV logs and PNG figures into DIR")
     p.add_argument("--force", action="store_true", help="write into a non-empty --out DIR")
     add_json_argument(p)
@@ -168,6 +174,7 @@ def run(args: argparse.Namespace) -> int:
         model=args.model,
         rbf_input=args.rbf_input,
         progress=progress,
+        loop=args.loop,
     )
     summary = result.summary()
     files = []

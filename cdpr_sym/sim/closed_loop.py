@@ -132,6 +132,7 @@ def simulate(
     progress: Callable[[float], None] | None = None,
     exact_model: CdprModel | None = None,
     tension_backend: str = "auto",
+    loop: str = "python",
 ) -> SimulationResult:
     """Run one closed-loop simulation.
 
@@ -170,6 +171,9 @@ def simulate(
         The true model if already built.
     tension_backend : {"auto", "c", "python"}
         The tension solver's implementation (see :class:`TensionStage`).
+    loop : {"python", "c"}
+        Run the loop in Python (casadi Function buffers + the C tension solver) or as one
+        generated C function (:mod:`cdpr_sym.sim.compiled`, compiled once and cached).
     """
     gains = gains or RNACGains()
     duration = scenario.duration if duration is None else duration
@@ -181,15 +185,40 @@ def simulate(
     law = build_law(
         controller, nominal, exact, gains, P, model=model, rbf_input=rbf_input, seed=seed
     )
-    ctrl = BufferedFunction(law.function)
-    plant = BufferedFunction(Plant(exact, winch=winch).step_function)
-    tension = TensionStage(spec, tension_backend, exact)
+    plant_step = Plant(exact, winch=winch).step_function
     noise_q = measurement_noise(steps, noise, seed)
+    options = {
+        "mismatch": mismatch,
+        "winch": winch,
+        "noise": noise,
+        "seed": seed,
+        "model": model,
+        "rbf_input": rbf_input,
+        "loop": loop,
+    }
+    if loop == "c":
+        return _simulate_compiled(
+            spec,
+            controller,
+            scenario,
+            law,
+            plant_step,
+            steps,
+            dt,
+            noise_q,
+            gains.neurons,
+            options,
+            progress,
+        )
+    if loop != "python":
+        raise ValueError(f"loop must be 'python' or 'c', got {loop!r}")
+    ctrl = BufferedFunction(law.function)
+    plant = BufferedFunction(plant_step)
+    tension = TensionStage(spec, tension_backend, exact)
 
     m = spec.num_cables
     t_log = np.arange(steps + 1) * dt
     q_log = np.empty((steps + 1, 6))
-    ref_log = np.empty((steps + 1, 6))
     f_log = np.empty((steps, m))
     sat_log = np.zeros(steps, dtype=bool)
     w_log = np.empty((steps, 6, gains.neurons)) if law.rnac is not None else None
@@ -205,13 +234,12 @@ def simulate(
     x = np.hstack([spec.home, np.zeros(6)])
     every = max(steps // 100, 1)
     start = time.perf_counter()
+    ref_log, refd_log, refdd_log = scenario.sample(t_log)
     for k in range(steps):
-        t = k * dt
-        ref = scenario.reference(t)
-        q_log[k], ref_log[k] = x[:6], ref[0]
+        q_log[k] = x[:6]
         c_q[:, 0] = x[:6] + noise_q[k]
         c_qd[:, 0] = x[6:]
-        c_ref[:, 0], c_refd[:, 0], c_refdd[:, 0] = ref
+        c_ref[:, 0], c_refd[:, 0], c_refdd[:, 0] = ref_log[k], refd_log[k], refdd_log[k]
         ctrl()
         c_theta[...] = c_theta_next
         f, saturated = tension(c_w, c_wrench)
@@ -223,11 +251,11 @@ def simulate(
         plant()
         x = p_next[:, 0].copy()
         if not np.all(np.isfinite(x)):
-            raise FloatingPointError(f"the simulated state diverged at t = {t + dt:.3f} s")
+            raise FloatingPointError(f"the simulated state diverged at t = {(k + 1) * dt:.3f} s")
         if progress is not None and k % every == 0:
             progress(k / steps)
     wall = time.perf_counter() - start
-    q_log[steps], ref_log[steps] = x[:6], scenario.reference(steps * dt)[0]
+    q_log[steps] = x[:6]
     if progress is not None:
         progress(1.0)
     return SimulationResult(
@@ -244,12 +272,38 @@ def simulate(
         fmax=spec.fmax,
         weights=w_log,
         wall_seconds=wall,
-        options={
-            "mismatch": mismatch,
-            "winch": winch,
-            "noise": noise,
-            "seed": seed,
-            "model": model,
-            "rbf_input": rbf_input,
-        },
+        options=options,
+    )
+
+
+def _simulate_compiled(
+    spec, controller, scenario, law, plant_step, steps, dt, noise_q, neurons, options, progress
+) -> SimulationResult:
+    """The same loop as :func:`simulate`, run by the generated C of :mod:`compiled`."""
+    from cdpr_sym.sim.compiled import CompiledLoop
+
+    loop = CompiledLoop(spec, law, plant_step)
+    start = time.perf_counter()
+    refs = np.hstack(scenario.sample(np.arange(steps + 1) * dt))
+    x0 = np.hstack([spec.home, np.zeros(6)])
+    x_log, f_log, sat_log, w_log, _ = loop.run(x0, refs[:steps], noise_q, dt)
+    wall = time.perf_counter() - start
+    if progress is not None:
+        progress(1.0)
+    options = dict(options, compile_seconds=loop.compile_seconds)
+    return SimulationResult(
+        robot=spec.name,
+        controller=controller,
+        scenario=scenario.name,
+        dt=dt,
+        t=np.arange(steps + 1) * dt,
+        q_ref=refs[:, :6].copy(),
+        q=x_log[:, :6].copy(),
+        tensions=f_log,
+        saturated=sat_log,
+        fmin=spec.fmin,
+        fmax=spec.fmax,
+        weights=None if w_log is None else w_log.reshape(steps, 6, neurons),
+        wall_seconds=wall,
+        options=options,
     )

@@ -5,7 +5,7 @@
 - ``track-xy``: a smooth periodic path in x and y, x = a sin(w t), y = (a/2) sin(2 w t) (a
   figure eight, a = 0.1 m, period 10 s; Figs 6-7), the other coordinates held at home;
 - a user trajectory from a CSV file (the ``tension --trajectory`` format), interpolated
-  linearly between samples.
+  linearly between samples and held at its last pose after the end.
 """
 
 from __future__ import annotations
@@ -21,16 +21,31 @@ TRACK_AMPLITUDE = 0.1
 TRACK_PERIOD = 10.0
 SCENARIOS = [f"step-{c}" for c in STEP_COORDINATES] + ["track-xy"]
 
-Reference = Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]]
+Sampler = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
 
 
 @dataclass(frozen=True)
 class Scenario:
-    """A named reference q_m(t) with its derivatives, and a default duration [s]."""
+    """A named reference q_m(t) with its derivatives, and a default duration [s].
+
+    Attributes
+    ----------
+    name : str
+        The scenario's name.
+    sample : callable
+        ``sample(times)`` -> (q_m, q_m', q_m''), each of shape (len(times), 6).
+    duration : float
+        Default simulated time [s].
+    """
 
     name: str
-    reference: Reference
+    sample: Sampler
     duration: float
+
+    def reference(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(q_m, q_m', q_m'') at one time t, each of shape (6,)."""
+        q, qd, qdd = self.sample(np.array([t]))
+        return q[0], qd[0], qdd[0]
 
 
 def make_scenario(name: str, home: np.ndarray) -> Scenario:
@@ -42,23 +57,27 @@ def make_scenario(name: str, home: np.ndarray) -> Scenario:
         Unknown name (the message lists the scenarios).
     """
     home = np.asarray(home, dtype=float)
-    zeros = np.zeros(6)
     if name.startswith("step-") and name[5:] in STEP_COORDINATES:
         target = home.copy()
         target[STEP_COORDINATES.index(name[5:])] += STEP_SIZE
-        return Scenario(name, lambda t: (target, zeros, zeros), 20.0)
+
+        def step(times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            n = len(times)
+            return np.tile(target, (n, 1)), np.zeros((n, 6)), np.zeros((n, 6))
+
+        return Scenario(name, step, 20.0)
     if name == "track-xy":
         a, w = TRACK_AMPLITUDE, 2 * np.pi / TRACK_PERIOD
 
-        def track(t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-            q, qd, qdd = home.copy(), np.zeros(6), np.zeros(6)
-            s, c, s2, c2 = np.sin(w * t), np.cos(w * t), np.sin(2 * w * t), np.cos(2 * w * t)
-            q[0] += a * s
-            qd[0] = a * w * c
-            qdd[0] = -a * w**2 * s
-            q[1] += a / 2 * s2
-            qd[1] = a * w * c2
-            qdd[1] = -2 * a * w**2 * s2
+        def track(times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            t = np.asarray(times, dtype=float)
+            q, qd, qdd = np.tile(home, (len(t), 1)), np.zeros((len(t), 6)), np.zeros((len(t), 6))
+            q[:, 0] += a * np.sin(w * t)
+            qd[:, 0] = a * w * np.cos(w * t)
+            qdd[:, 0] = -a * w**2 * np.sin(w * t)
+            q[:, 1] += a / 2 * np.sin(2 * w * t)
+            qd[:, 1] = a * w * np.cos(2 * w * t)
+            qdd[:, 1] = -2 * a * w**2 * np.sin(2 * w * t)
             return q, qd, qdd
 
         return Scenario(name, track, 2 * TRACK_PERIOD)
@@ -68,19 +87,20 @@ def make_scenario(name: str, home: np.ndarray) -> Scenario:
 def sampled_scenario(
     name: str, t: np.ndarray, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray
 ) -> Scenario:
-    """A reference from samples (t, q, q', q'') interpolated linearly; held after the end."""
+    """A reference from samples (t, q, q', q'') interpolated linearly, starting at t[0]; after
+    the last sample the last pose is held at rest."""
     t = np.asarray(t, dtype=float)
+    q, qd, qdd = (np.asarray(a, dtype=float) for a in (q, qd, qdd))
 
-    def reference(time: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        time = time + t[0]
-        k = int(np.clip(np.searchsorted(t, time, side="right") - 1, 0, len(t) - 1))
-        if k >= len(t) - 1:
-            return q[-1], np.zeros(6), np.zeros(6)
-        a = (time - t[k]) / (t[k + 1] - t[k])
-        return (
-            (1 - a) * q[k] + a * q[k + 1],
-            (1 - a) * qd[k] + a * qd[k + 1],
-            (1 - a) * qdd[k] + a * qdd[k + 1],
-        )
+    def sample(times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        tt = np.asarray(times, dtype=float) + t[0]
+        after = tt > t[-1]
+        out = []
+        for data, hold in ((q, True), (qd, False), (qdd, False)):
+            cols = np.column_stack([np.interp(tt, t, data[:, j]) for j in range(6)])
+            if not hold:
+                cols[after] = 0.0
+            out.append(cols)
+        return out[0], out[1], out[2]
 
-    return Scenario(name, reference, float(t[-1] - t[0]))
+    return Scenario(name, sample, float(t[-1] - t[0]))
