@@ -40,7 +40,8 @@ def main() -> None:
     print(f"robot {spec.name}, step-z, {duration:g} s at 1 kHz, mismatch 0.2")
     print()
     print(
-        "| controller | Python loop RTF | C loop RTF | C / Python | C compile [s] | max |q_C - q_Py| |"
+        "| controller | Python loop RTF | C loop RTF | C / Python | C compile [s] "
+        "| max |q_C - q_Py| |"
     )
     print("|---|---|---|---|---|---|")
     for name in CONTROLLERS:

@@ -63,7 +63,8 @@ static int cl_tensions(const double *w_mat, const double *wrench, double *f) {{
     lo[j] = -INFINITY; hi[j] = INFINITY; d[j] = 1.0; f0[j] = 0.0;
   }}
   ct_qp(CL_M + 6, wext, wrench, lo, hi, d, f0, CT_TOL, 20 * (CL_M + 6) + 20, fe, active, 0);
-  for (j = 0; j < CL_M; ++j) f[j] = fe[j] < cl_lo[j] ? cl_lo[j] : (fe[j] > cl_hi[j] ? cl_hi[j] : fe[j]);
+  for (j = 0; j < CL_M; ++j)
+    f[j] = fe[j] < cl_lo[j] ? cl_lo[j] : (fe[j] > cl_hi[j] ? cl_hi[j] : fe[j]);
   return 1;
 }}
 
