@@ -28,6 +28,7 @@ COMMAND_MODULES = [
     "simulate_cmd",
     "tension_cmd",
     "workspace_cmd",
+    "report_cmd",
 ]
 
 

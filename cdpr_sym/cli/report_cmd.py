@@ -1,0 +1,95 @@
+"""``cdpr-sym report [ROBOT] [--out DIR] [--quick] [--force]``: the verified report of a robot.
+
+Exit status: 0 every stage passed, 3 the report was written but some stage failed (shown as
+failed in the report, with its error), 2 bad input (an unknown robot, a non-empty DIR without
+--force).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from cdpr_sym.cli.common import add_json_argument, add_robot_argument, print_json
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``report`` subcommand."""
+    p = sub.add_parser(
+        "report",
+        help="the whole job on one robot: verified model, C code, workspace, tensions, "
+        "controller design and closed-loop comparison, as Markdown and HTML with figures",
+        description=(
+            "Write a report on ROBOT into DIR: the robot and a 3D figure at home, the model "
+            "verified (as `cdpr-sym verify`), the generated C code with its compile time and "
+            "per-pose timings, the wrench-feasible workspace, the tensions along the track-xy "
+            "path, the H-infinity check of the controller design and the audit of the paper's, "
+            "RNAC vs PD vs CTC vs RNAC-frozen on the six steps and track-xy with a model "
+            "mismatch of 0.2, and the versions used. Output: DIR/index.md with PNG figures "
+            "beside it, DIR/index.html (one file, figures embedded) and DIR/report.json. The "
+            "report is written to a temporary folder and moved into place when complete."
+        ),
+        epilog=(
+            "Exit status: 0 every stage passed; 3 the report was written and some stage "
+            "failed (its error is in the report); 2 bad input. A full report takes a few "
+            "minutes on two cores, --quick well under a minute."
+        ),
+    )
+    add_robot_argument(p, optional=True)
+    p.add_argument(
+        "--out", metavar="DIR", default=None, help="report folder (default: reports/<robot>/)"
+    )
+    p.add_argument(
+        "--quick",
+        action="store_true",
+        help="fewer poses, coarser grids, two steps and track-xy for 5 s each: a first look",
+    )
+    p.add_argument("--force", action="store_true", help="replace DIR if it is not empty")
+    add_json_argument(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Build the report and say where it is; exit 3 when a stage failed."""
+    from cdpr_sym.report import ReportSettings, StageProgress, build_report
+    from cdpr_sym.robot import load_robot
+
+    if args.out is not None and not args.out.strip():
+        from cdpr_sym.errors import InputError
+
+        raise InputError("--out: expected a folder path, got an empty string")
+    spec = load_robot(args.robot)
+    out = Path(args.out) if args.out is not None else Path("reports") / spec.name
+    settings = ReportSettings.quick_preset() if args.quick else ReportSettings.full()
+    command = " ".join(
+        ["cdpr-sym report", args.robot]
+        + (["--out", str(args.out)] if args.out is not None else [])
+        + (["--quick"] if args.quick else [])
+    )
+    result = build_report(
+        spec,
+        out,
+        settings=settings,
+        force=args.force,
+        progress=StageProgress(sys.stderr),
+        command=command,
+    )
+    failed = result.failed
+    if args.json:
+        print_json(result.summary)
+    else:
+        print(
+            f"cdpr-sym report: wrote {out / 'index.md'} and {out / 'index.html'} "
+            f"({len(result.document.sections)} stages, {len(failed)} failed, "
+            f"{result.seconds:.1f} s)"
+        )
+    if failed:
+        print(
+            f"cdpr-sym report: {len(failed)} stage(s) failed: "
+            + ", ".join(s.key for s in failed)
+            + f" (their errors are in {out / 'index.md'})",
+            file=sys.stderr,
+        )
+        return 3
+    return 0

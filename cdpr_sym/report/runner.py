@@ -1,0 +1,310 @@
+"""``build_report``: run the stages, write index.md, index.html and report.json, move into place.
+
+Atomicity: everything is written into a fresh hidden folder next to the output folder DIR and
+renamed to DIR only when complete. An existing non-empty DIR is refused unless ``force``; with
+``force`` it is replaced only once the new report is complete. An error outside the stages (or
+an interrupt) removes the temporary folder and leaves DIR as it was. A stage that fails is
+part of a complete report: shown as failed, with its error.
+"""
+
+from __future__ import annotations
+
+import datetime
+import json
+import secrets
+import shutil
+import sys
+import time
+import traceback
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import IO, Any
+
+from cdpr_sym.errors import InputError
+from cdpr_sym.report.document import FAILED, Document, Section
+from cdpr_sym.report.settings import ReportSettings
+from cdpr_sym.report.stages import STAGES, Stage, StageContext, StageFailure
+from cdpr_sym.report.writers import to_html, to_markdown
+from cdpr_sym.robot import RobotSpec
+
+#: Frames of an unexpected error's traceback kept for the HTML report.
+TRACEBACK_FRAMES = 4
+
+
+@dataclass
+class ReportResult:
+    """What :func:`build_report` wrote.
+
+    Attributes
+    ----------
+    out : pathlib.Path
+        The report folder.
+    document : Document
+        The report's content.
+    seconds : float
+        Wall time of the whole report.
+    summary : dict
+        The document written to report.json (and printed by ``--json``).
+    """
+
+    out: Path
+    document: Document
+    seconds: float
+    summary: dict[str, Any]
+
+    @property
+    def failed(self) -> list[Section]:
+        """The sections whose stage failed."""
+        return self.document.failed
+
+
+class StageProgress:
+    """One line per stage on a stream (stderr): ``[3/9] codegen ... done (1.2 s)``.
+
+    On a terminal the line is completed in place, and a long stage shows its percentage;
+    elsewhere (a log, a pipe) each stage gives its start line and its result line.
+    """
+
+    def __init__(self, stream: IO[str] | None = None) -> None:
+        self.stream = stream if stream is not None else sys.stderr
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self._prefix = ""
+        self._start = 0.0
+        self._last = -1
+
+    def _write(self, text: str) -> None:
+        self.stream.write(text)
+        self.stream.flush()
+
+    def start(self, index: int, total: int, key: str) -> None:
+        """A stage begins."""
+        self._prefix = f"[{index}/{total}] {key}"
+        self._start = time.perf_counter()
+        self._last = -1
+        self._write(f"{self._prefix} ..." if self.tty else f"{self._prefix} ...\n")
+
+    def fraction(self, value: float) -> None:
+        """A long stage's progress (shown on a terminal only, at most once per percent)."""
+        if not self.tty:
+            return
+        pct = int(100 * min(max(value, 0.0), 1.0))
+        if pct != self._last:
+            self._last = pct
+            elapsed = time.perf_counter() - self._start
+            self._write(f"\r{self._prefix} ... {pct:3d}% ({elapsed:.1f} s)")
+
+    def end(self, section: Section) -> None:
+        """A stage has finished."""
+        if section.status == FAILED:
+            text = f"FAILED ({section.seconds:.1f} s): {section.error}"
+        else:
+            text = f"done ({section.seconds:.1f} s)"
+        if self.tty:
+            self._write(f"\r\033[K{self._prefix} ... {text}\n")
+        else:
+            self._write(f"{self._prefix}: {text}\n")
+
+
+class _Silent(StageProgress):
+    def _write(self, text: str) -> None:
+        pass
+
+
+def check_out(out: Path, force: bool) -> None:
+    """Refuse an ``out`` that is a file, or a non-empty folder without ``force``.
+
+    Raises
+    ------
+    InputError
+        With a one-line message naming ``--out``.
+    """
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {out}: exists and is not a folder")
+    if out.is_dir() and any(out.iterdir()) and not force:
+        raise InputError(f"--out {out}: folder is not empty (use --force to replace it)")
+    resolved = out.resolve()
+    cwd = Path.cwd().resolve()
+    if resolved == cwd or resolved in cwd.parents or resolved == Path.home().resolve():
+        raise InputError(
+            f"--out {out}: refusing to write the report over the current folder, one of its "
+            "parents or the home folder"
+        )
+
+
+def _new_folder(parent: Path, stem: str) -> Path:
+    parent.mkdir(parents=True, exist_ok=True)
+    while True:
+        path = parent / f".{stem}.tmp-{secrets.token_hex(4)}"
+        try:
+            path.mkdir()
+            return path
+        except FileExistsError:
+            continue
+
+
+def _commit(tmp: Path, out: Path, force: bool) -> None:
+    """Rename the complete ``tmp`` to ``out`` (replacing it with ``force``)."""
+    check_out(out, force)  # it may have changed while the report ran
+    if out.exists():
+        old = out.parent / f".{out.name}.old-{secrets.token_hex(4)}"
+        out.rename(old)
+        try:
+            tmp.rename(out)
+        except BaseException:
+            old.rename(out)
+            raise
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        tmp.rename(out)
+
+
+def _short_traceback(exc: BaseException) -> str:
+    lines = traceback.format_exception(type(exc), exc, exc.__traceback__, limit=-TRACEBACK_FRAMES)
+    return "".join(lines)
+
+
+def run_stage(
+    stage: Stage, ctx: StageContext, index: int, total: int, progress: StageProgress
+) -> Section:
+    """Run one stage; its failure is recorded in the section, never raised (but an
+    interrupt is)."""
+    section = Section(stage.key, stage.title)
+    progress.start(index, total, stage.key)
+    ctx.progress = progress.fraction
+    start = time.perf_counter()
+    try:
+        stage.run(ctx, section)
+    except StageFailure as exc:
+        section.status, section.error = FAILED, str(exc)
+    except Exception as exc:  # noqa: BLE001 - a failed stage must not stop the others
+        section.status = FAILED
+        section.error = f"{type(exc).__name__}: {exc}"
+        section.traceback = _short_traceback(exc)
+    section.seconds = time.perf_counter() - start
+    progress.end(section)
+    return section
+
+
+def _intro(spec: RobotSpec, settings: ReportSettings, seconds: float, argv: str) -> list[str]:
+    now = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
+    from cdpr_sym import __version__
+
+    mode = (
+        "quick (`--quick`: fewer poses, coarser grids, shorter and fewer simulations)"
+        if (settings.quick)
+        else "full"
+    )
+    return [
+        f"{spec.description or spec.name} (robot file: `{spec.source}`).",
+        f"Generated by cdpr-sym {__version__} on {now} with `{argv}`; mode: {mode}; "
+        f"{seconds:.1f} s in all. Every number below was computed for this report.",
+    ]
+
+
+def build_report(
+    spec: RobotSpec,
+    out: str | Path,
+    *,
+    settings: ReportSettings | None = None,
+    force: bool = False,
+    progress: StageProgress | None = None,
+    stages: Sequence[Stage] = STAGES,
+    command: str | None = None,
+) -> ReportResult:
+    """Compute every stage for ``spec`` and write the report folder ``out``.
+
+    Parameters
+    ----------
+    spec : RobotSpec
+        The robot.
+    out : str or pathlib.Path
+        The report folder: created, or (``force``) replaced.
+    settings : ReportSettings, optional
+        Sizes of the computations (default: the full report).
+    force : bool
+        Replace an existing non-empty ``out``.
+    progress : StageProgress, optional
+        The per-stage display (default: silent).
+    stages : sequence of Stage
+        The stages to run (default: all, :data:`cdpr_sym.report.stages.STAGES`).
+    command : str, optional
+        The command line shown in the report (default: the equivalent ``cdpr-sym report``).
+
+    Returns
+    -------
+    ReportResult
+
+    Raises
+    ------
+    InputError
+        ``out`` is a file, or a non-empty folder without ``force``.
+    """
+    settings = settings or ReportSettings.full()
+    progress = progress or _Silent()
+    out = Path(out).expanduser()
+    check_out(out, force)
+    command = command or (
+        f"cdpr-sym report {spec.name} --out {out}" + (" --quick" if settings.quick else "")
+    )
+    start = time.perf_counter()
+    try:
+        tmp = _new_folder(out.resolve().parent, out.resolve().name)
+    except OSError as exc:
+        raise InputError(f"--out {out}: cannot write next to it: {exc.strerror}") from None
+    try:
+        ctx = StageContext(spec, settings, tmp)
+        sections = [
+            run_stage(stage, ctx, i, len(stages), progress) for i, stage in enumerate(stages, 1)
+        ]
+        seconds = time.perf_counter() - start
+        doc = Document(
+            f"cdpr-sym report: {spec.name}", _intro(spec, settings, seconds, command), sections
+        )
+        for s in sections:
+            for name in s.figures():
+                if not (tmp / name).is_file():  # pragma: no cover - a programming error
+                    raise RuntimeError(f"stage {s.key} references a missing figure {name}")
+        (tmp / "index.md").write_text(to_markdown(doc), encoding="utf-8")
+        (tmp / "index.html").write_text(to_html(doc, tmp), encoding="utf-8")
+        summary = _summary(spec, out, settings, doc, seconds)
+        from cdpr_sym.cli.common import to_jsonable
+
+        (tmp / "report.json").write_text(
+            json.dumps(to_jsonable(summary), indent=2, allow_nan=False, default=str) + "\n",
+            encoding="utf-8",
+        )
+        _commit(tmp, out, force)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return ReportResult(out, doc, seconds, summary)
+
+
+def _summary(
+    spec: RobotSpec, out: Path, settings: ReportSettings, doc: Document, seconds: float
+) -> dict[str, Any]:
+    return {
+        "robot": spec.name,
+        "source": spec.source,
+        "out": str(out),
+        "quick": settings.quick,
+        "passed": not doc.failed,
+        "failed": [s.key for s in doc.failed],
+        "seconds": seconds,
+        "files": ["index.md", "index.html", "report.json"]
+        + sorted({f for s in doc.sections for f in s.figures()}),
+        "stages": [
+            {
+                "key": s.key,
+                "title": s.title,
+                "status": s.status,
+                "seconds": s.seconds,
+                "summary": s.summary,
+                "error": s.error,
+                "figures": s.figures(),
+                "data": s.data,
+            }
+            for s in doc.sections
+        ],
+    }

@@ -1,0 +1,92 @@
+"""How much each stage of the report computes: :class:`ReportSettings`, full and ``--quick``."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from cdpr_sym.sim.scenarios import SCENARIOS
+
+CONTROLLERS = ("rnac", "pd", "ctc", "rnac-frozen")
+
+
+@dataclass(frozen=True)
+class ReportSettings:
+    """Sizes of the report's computations.
+
+    Attributes
+    ----------
+    quick : bool
+        The ``--quick`` preset (shown in the report).
+    verify_poses : int
+        Random states of ``cdpr-sym verify``'s checks.
+    timing_poses : int
+        Poses of the per-pose timings of the compiled functions.
+    timing_repeat : int
+        Timed repetitions (the fastest is reported).
+    workspace_grid : int
+        Points per axis of the 3D workspace grid over the frame's bounding box.
+    slice_grid : int
+        Points per axis of the workspace slices of the figure.
+    tension_rate : float
+        Samples per second of the track-xy path for the tension distribution [Hz].
+    region_grid : int
+        Points per axis of the (kappa, rho^2) map.
+    scenarios : tuple of str
+        Closed-loop scenarios run for every controller.
+    controllers : tuple of str
+        The controllers compared.
+    step_duration, track_duration : float or None
+        Simulated seconds of the step scenarios and of track-xy (None: the scenario's own,
+        20 s).
+    mismatch : float
+        D of ``cdpr-sym simulate --mismatch``: the controllers' model has mass and inertia
+        x (1 + D) and a moved CoM, so that the comparison shows what each controller does
+        with a wrong model.
+    dt : float
+        Control period [s].
+    processes : int or None
+        Worker processes for the simulations (None: one per core).
+    """
+
+    quick: bool = False
+    verify_poses: int = 8
+    timing_poses: int = 1000
+    timing_repeat: int = 5
+    workspace_grid: int = 41
+    slice_grid: int = 161
+    tension_rate: float = 100.0
+    region_grid: int = 121
+    scenarios: tuple[str, ...] = tuple(SCENARIOS)
+    controllers: tuple[str, ...] = CONTROLLERS
+    step_duration: float | None = None
+    track_duration: float | None = None
+    mismatch: float = 0.2
+    dt: float = 1e-3
+    processes: int | None = None
+
+    @classmethod
+    def full(cls) -> ReportSettings:
+        """The full report: every scenario at its own duration (20 s)."""
+        return cls()
+
+    @classmethod
+    def quick_preset(cls) -> ReportSettings:
+        """``--quick``: fewer poses, coarser grids, two step scenarios and track-xy, 5 s each."""
+        return cls(
+            quick=True,
+            verify_poses=2,
+            timing_poses=200,
+            timing_repeat=3,
+            workspace_grid=17,
+            slice_grid=61,
+            tension_rate=50.0,
+            region_grid=31,
+            scenarios=("step-z", "step-theta", "track-xy"),
+            step_duration=5.0,
+            track_duration=5.0,
+        )
+
+    def duration(self, scenario: str, default: float) -> float:
+        """Simulated seconds of ``scenario`` (its own ``default`` unless set here)."""
+        chosen = self.track_duration if scenario == "track-xy" else self.step_duration
+        return default if chosen is None else chosen
