@@ -255,3 +255,39 @@ def test_compiled_c_loop_equals_the_python_loop(robot, controller, scenario, opt
     if controller == "rnac":
         assert py.saturated.sum() > 0  # the fallback path is exercised too
         np.testing.assert_allclose(c.weights, py.weights, rtol=0, atol=1e-12)
+
+
+def test_model_free_rnac_learns_gravity() -> None:
+    """--model none (Q_cmd = M_nom u, no gravity compensation): the network learns the weight
+    itself; the platform sags first, then the error vanishes."""
+    res = run("cogiro", "rnac", "step-z", model="none", mismatch=0.2)
+    s = res.summary()
+    assert s["max_error"][2] > 0.5  # the sag before the network has learned gravity
+    assert np.asarray(s["final_error"])[:3].max() < 1e-3, s["final_error"]
+
+
+def test_state_input_and_drums_run_within_the_limits() -> None:
+    """rbf_input='state' and the drums of CoGiRo's [winch] table acting in the plant."""
+    for kw in ({"rbf_input": "state"}, {"winch": True}):
+        res = run("cogiro", "rnac", "step-z", mismatch=0.2, **kw)
+        assert np.asarray(res.summary()["final_error"])[:3].max() < 1e-3, kw
+        assert np.all(res.tensions >= res.fmin) and np.all(res.tensions <= res.fmax)
+
+
+def test_user_trajectory_from_csv(tmp_path: Path, capsys) -> None:
+    """The figure eight given as samples (no derivative columns: they come from second-order
+    differences) tracks like the built-in track-xy."""
+    spec = load_robot("ipanema1")
+    sc = make_scenario("track-xy", spec.home)
+    t = np.arange(0, 10.0001, 0.01)
+    q, _, _ = sc.sample(t)
+    path = tmp_path / "path.csv"
+    with path.open("w") as fh:
+        fh.write("t,x,y,z,theta,phi,psi\n")
+        for ti, qi in zip(t, q, strict=True):
+            fh.write(",".join(f"{v:.12g}" for v in [ti, *qi]) + "\n")
+    status = main(["simulate", "ipanema1", "--trajectory", str(path), "--json"])
+    doc = json.loads(capsys.readouterr().out)
+    assert status == 0 and doc["duration"] == pytest.approx(10.0)
+    builtin = run("ipanema1", "rnac", "track-xy", duration=10.0).summary()
+    np.testing.assert_allclose(doc["rms_error"][:2], builtin["rms_error"][:2], rtol=0.05)
