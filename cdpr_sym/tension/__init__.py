@@ -3,7 +3,9 @@
 * :mod:`~cdpr_sym.tension.problem`: w_c, the objectives, the result type, batched W(q).
 * :mod:`~cdpr_sym.tension.fast`: the exact dual active-set solver, vectorised over poses.
 * :mod:`~cdpr_sym.tension.reference`: cvxpy + Clarabel (DPP) and Clarabel directly.
-* :mod:`~cdpr_sym.tension.csolver`: the same fast solver as C, ``<name>_tension``.
+* :mod:`~cdpr_sym.tension.csolver`: the same fast solver hand-written in C, compiled with cc.
+* :mod:`~cdpr_sym.tension.symbolic`: the same solver as a CasADi Function ``<name>_tension``
+  for the codegen package.
 * :mod:`~cdpr_sym.tension.solver`: :class:`TensionSolver`, the one entry point.
 * :mod:`~cdpr_sym.tension.structure`: rank, kernel basis, wrench closure for any m.
 * :mod:`~cdpr_sym.tension.trajectory`: trajectories, CSV in and out.
