@@ -43,7 +43,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--quick",
         action="store_true",
-        help="fewer poses, coarser grids, two steps and track-xy for 5 s each: a first look",
+        help="a first look: fewer poses, coarser grids, steps of 5 s, one period of track-xy",
     )
     p.add_argument("--force", action="store_true", help="replace DIR if it is not empty")
     add_json_argument(p)

@@ -71,7 +71,8 @@ def robot_figure(
     centre: np.ndarray,
     title: str,
 ) -> Path:
-    """3D view of the frame (the anchors' bounding box), the platform and the cables.
+    """3D view of the frame (the bounding box of the anchors and the platform), the platform
+    and the cables.
 
     Parameters
     ----------
@@ -92,7 +93,9 @@ def robot_figure(
     """
     fig = _figure(7.5, 6.0)
     ax = fig.add_subplot(projection="3d")
-    for p, q in _box_edges(anchors.min(axis=0), anchors.max(axis=0)):
+    every = np.vstack([anchors, attachments_base])
+    frame_lo, frame_hi = every.min(axis=0), every.max(axis=0)
+    for p, q in _box_edges(frame_lo, frame_hi):
         ax.plot(*np.column_stack([p, q]), color="0.75", lw=0.8)
     ax.scatter(*anchors.T, color="k", s=18, depthshade=False, label="anchors a_i")
     for i, (a, b) in enumerate(zip(anchors, attachments_base, strict=True)):
@@ -106,7 +109,7 @@ def robot_figure(
         *attachments_base.T, color="#7a3db8", s=14, depthshade=False, label="platform, c + R b_i"
     )
     ax.scatter(*centre, color="r", marker="+", s=60, label="c (home)")
-    span = np.ptp(anchors, axis=0)
+    span = frame_hi - frame_lo
     ax.set_box_aspect(np.maximum(span, 0.05 * span.max()))
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")

@@ -44,6 +44,10 @@ class ReportSettings:
         with a wrong model.
     dt : float
         Control period [s].
+    loop : str
+        ``c``: each simulation as one generated, compiled C function (``cdpr-sym simulate
+        --loop c``; the Python loop stands in if it cannot be built); ``python``: the Python
+        loop.
     processes : int or None
         Worker processes for the simulations (None: one per core).
     """
@@ -62,6 +66,7 @@ class ReportSettings:
     track_duration: float | None = None
     mismatch: float = 0.2
     dt: float = 1e-3
+    loop: str = "c"
     processes: int | None = None
 
     @classmethod
@@ -71,7 +76,7 @@ class ReportSettings:
 
     @classmethod
     def quick_preset(cls) -> ReportSettings:
-        """``--quick``: fewer poses, coarser grids, two step scenarios and track-xy, 5 s each."""
+        """``--quick``: fewer poses, coarser grids, steps of 5 s and one period of track-xy."""
         return cls(
             quick=True,
             verify_poses=2,
@@ -81,9 +86,8 @@ class ReportSettings:
             slice_grid=61,
             tension_rate=50.0,
             region_grid=31,
-            scenarios=("step-z", "step-theta", "track-xy"),
             step_duration=5.0,
-            track_duration=5.0,
+            track_duration=10.0,
         )
 
     def duration(self, scenario: str, default: float) -> float:

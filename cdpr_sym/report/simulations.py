@@ -49,6 +49,10 @@ class RunRecord:
         Thinned applied tensions, (K',), (K', m).
     error : str or None
         ``Type: message`` of the exception that stopped the run.
+    loop : str or None
+        The loop that ran (``c`` or ``python``).
+    fallback : str or None
+        Why the requested loop was not used (its error), when the Python loop stood in.
     seconds : float
         Wall time of the run, in its worker.
     """
@@ -61,6 +65,8 @@ class RunRecord:
     t_f: np.ndarray | None = None
     tensions: np.ndarray | None = None
     error: str | None = None
+    loop: str | None = None
+    fallback: str | None = None
     seconds: float = 0.0
 
 
@@ -68,8 +74,10 @@ class RunRecord:
 _JOB: dict[str, Any] = {}
 
 
-def _init(spec: RobotSpec, P: np.ndarray, gains: Any, dt: float, mismatch: float) -> None:
-    _JOB.update(spec=spec, P=P, gains=gains, dt=dt, mismatch=mismatch)
+def _init(
+    spec: RobotSpec, P: np.ndarray, gains: Any, dt: float, mismatch: float, loop: str
+) -> None:
+    _JOB.update(spec=spec, P=P, gains=gains, dt=dt, mismatch=mismatch, loop=loop)
 
 
 def _thin(n: int) -> slice:
@@ -77,27 +85,40 @@ def _thin(n: int) -> slice:
 
 
 def run_one(run: RunSpec) -> RunRecord:
-    """Simulate one run with the process's job (see :func:`run_all`)."""
+    """Simulate one run with the process's job (see :func:`run_all`).
+
+    With ``loop="c"`` a run whose compiled loop cannot be built or run is retried with the
+    Python loop; :attr:`RunRecord.loop` says which loop gave the result and
+    :attr:`RunRecord.fallback` why the first one did not.
+    """
     from cdpr_sym.sim.closed_loop import simulate
     from cdpr_sym.sim.scenarios import make_scenario
 
     start = time.perf_counter()
     spec = _JOB["spec"]
-    try:
-        result = simulate(
-            spec,
-            run.controller,
-            make_scenario(run.scenario, spec.home),
-            P=_JOB["P"],
-            gains=_JOB["gains"],
-            duration=run.duration,
-            dt=_JOB["dt"],
-            mismatch=_JOB["mismatch"],
-        )
-    except Exception as exc:  # noqa: BLE001 - one failed run must not stop the others
-        return RunRecord(
-            run, error=f"{type(exc).__name__}: {exc}", seconds=time.perf_counter() - start
-        )
+    loops = [_JOB["loop"]] + (["python"] if _JOB["loop"] != "python" else [])
+    fallback = None
+    for loop in loops:
+        try:
+            result = simulate(
+                spec,
+                run.controller,
+                make_scenario(run.scenario, spec.home),
+                P=_JOB["P"],
+                gains=_JOB["gains"],
+                duration=run.duration,
+                dt=_JOB["dt"],
+                mismatch=_JOB["mismatch"],
+                loop=loop,
+            )
+            break
+        except Exception as exc:  # noqa: BLE001 - one failed run must not stop the others
+            error = f"{type(exc).__name__}: {exc}"
+            if loop == loops[-1]:
+                return RunRecord(
+                    run, error=error, fallback=fallback, seconds=time.perf_counter() - start
+                )
+            fallback = f"{loop} loop: {error}"
     s = _thin(result.t.size)
     sf = _thin(result.tensions.shape[0])
     return RunRecord(
@@ -108,6 +129,8 @@ def run_one(run: RunSpec) -> RunRecord:
         q=result.q[s].copy(),
         t_f=result.t[:-1][sf].copy(),
         tensions=result.tensions[sf].copy(),
+        loop=loop,
+        fallback=fallback,
         seconds=time.perf_counter() - start,
     )
 
@@ -120,10 +143,14 @@ def run_all(
     gains: Any,
     dt: float,
     mismatch: float,
+    loop: str = "c",
     processes: int | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> list[RunRecord]:
     """Run the simulations, on ``processes`` worker processes (default one per core).
+
+    ``loop`` is :func:`~cdpr_sym.sim.closed_loop.simulate`'s: ``c`` runs each run as one
+    compiled C function (compiled once per control law and cached), ``python`` the Python loop.
 
     The longest runs are started first (better packing on few cores). Returns the records in
     the order of ``runs``; a run that raised has ``error`` set. ``progress(done, total)`` is
@@ -133,7 +160,7 @@ def run_all(
     workers = max(1, min(workers, len(runs)))
     order = sorted(range(len(runs)), key=lambda i: -runs[i].duration)
     records: list[RunRecord | None] = [None] * len(runs)
-    job = (spec, P, gains, dt, mismatch)
+    job = (spec, P, gains, dt, mismatch, loop)
     if workers == 1:
         _init(*job)
         for done, i in enumerate(order, 1):

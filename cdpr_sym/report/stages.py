@@ -112,13 +112,14 @@ def robot_stage(ctx: StageContext, section: Section) -> None:
         spec.attachments,
         rot,
         home[:3],
-        f"{spec.name} at home q = {vector(home)}: frame (anchors' bounding box), platform, cables",
+        f"{spec.name} at home q = {vector(home)}: frame, platform, cables",
     )
     section.blocks.append(
         Figure(
             path.name,
             f"{spec.name} at its home pose: anchors a_i (black, numbered), cables, the platform "
-            "(its attachment points c + R b_i and their bounding box, purple).",
+            "(its attachment points c + R b_i and their bounding box, purple); grey: the "
+            "bounding box of anchors and platform.",
         )
     )
     rows = [
@@ -822,6 +823,7 @@ def simulations_stage(ctx: StageContext, section: Section) -> None:
         gains=gains,
         dt=st.dt,
         mismatch=st.mismatch,
+        loop=st.loop,
         processes=workers,
         progress=lambda done, total: ctx.progress(done / total),
     )
@@ -830,8 +832,8 @@ def simulations_stage(ctx: StageContext, section: Section) -> None:
     section.blocks.append(
         Paragraph(
             f"Closed loop as `cdpr-sym simulate {spec.name} --controller C --scenario S "
-            f"--mismatch {st.mismatch:g}`: the plant is the true robot (RK4 at dt = "
-            f"{1e3 * st.dt:g} ms), the controllers use a wrong model, **mismatch D = "
+            f"--mismatch {st.mismatch:g} --loop {st.loop}`: the plant is the true robot (RK4 "
+            f"at dt = {1e3 * st.dt:g} ms), the controllers use a wrong model, **mismatch D = "
             f"{st.mismatch:g}**: mass and inertia x {1 + st.mismatch:g}, centre of mass moved by "
             f"{st.mismatch:g} x the platform size, so that the comparison shows what each "
             "controller does about model error. Tensions are solved within [fmin, fmax] at "
@@ -847,40 +849,64 @@ def simulations_stage(ctx: StageContext, section: Section) -> None:
         )
     )
     durations = ", ".join(f"{s} {st.duration(s, defaults[s]):g} s" for s in st.scenarios)
+    loops = sorted({r.loop for r in records if r.loop is not None})
+    loop_text = {"c": "the loop as generated, compiled C", "python": "the Python loop"}
     section.blocks.append(
         Paragraph(
-            f"{len(runs)} runs ({durations}; {simulated:g} s simulated) on {workers} worker "
-            f"process(es) in {wall:.1f} s"
-            + (" (--quick: a subset, shortened)" if st.quick else "")
-            + "."
+            f"{len(runs)} runs ({durations}; {simulated:g} s simulated"
+            + (", shortened by --quick" if st.quick else "")
+            + f") with {' and '.join(loop_text.get(x, x) for x in loops) or 'no loop'}, on "
+            f"{workers} worker process(es), in {wall:.1f} s."
         )
     )
+    fallbacks = [r for r in records if r.fallback is not None]
+    if fallbacks:
+        section.blocks.append(
+            BulletList(
+                [
+                    f"{r.run.controller} on {r.run.scenario}: the Python loop stood in "
+                    f"({r.fallback})"
+                    for r in fallbacks
+                ]
+            )
+        )
     good = [r for r in records if r.error is None]
     by = {(r.run.scenario, r.run.controller): r for r in good}
-    # The comparison table: RMS error of the moved coordinate(s).
-    rows = []
-    for s in st.scenarios:
-        coords = _moved(s)
-        unit, scale = _unit(coords)
-        row = [s, unit]
-        for c in st.controllers:
-            rec = by.get((s, c))
-            if rec is None:
-                row.append("failed")
-                continue
-            rms = np.sqrt(np.sum(np.asarray(rec.summary["rms_error"])[coords] ** 2))
-            row.append(num(scale * rms, 3))
-        rows.append(row)
-    names = [c for c in st.controllers]
-    section.blocks.append(
-        Table(
-            ["scenario", "unit"] + names,
-            rows,
-            caption="RMS tracking error of the moved coordinate(s) over the run (x-y position "
-            "error for track-xy):",
-            align="ll" + "r" * len(names),
+    # The comparison tables: RMS and final error of the moved coordinate(s).
+    names = list(st.controllers)
+    for key, caption in (
+        (
+            "rms_error",
+            "RMS tracking error of the moved coordinate(s) over the run (the x-y "
+            "position error for track-xy):",
+        ),
+        (
+            "final_error",
+            "Error of the moved coordinate(s) at the end of the run (the steady "
+            "state of a step; the x-y position error for track-xy):",
+        ),
+    ):
+        rows = []
+        for s in st.scenarios:
+            coords = _moved(s)
+            unit, scale = _unit(coords)
+            row = [s, unit]
+            for c in st.controllers:
+                rec = by.get((s, c))
+                if rec is None:
+                    row.append("failed")
+                    continue
+                err = np.sqrt(np.sum(np.asarray(rec.summary[key])[coords] ** 2))
+                row.append(num(scale * err, 3))
+            rows.append(row)
+        section.blocks.append(
+            Table(
+                ["scenario", "unit"] + names,
+                rows,
+                caption=caption,
+                align="ll" + "r" * len(names),
+            )
         )
-    )
     # Figures.
     steps = [s for s in st.scenarios if s.startswith("step-")]
     if steps:
@@ -979,7 +1005,7 @@ def simulations_stage(ctx: StageContext, section: Section) -> None:
                 num(1e3 * np.max(mx[rot]), 3) if rot else "-",
                 f"{num(sm['tension_min'])} .. {num(sm['tension_max'])}",
                 str(sm["saturated_steps"]),
-                f"{sm['wall_seconds']:.1f} s (x{num(sm['realtime_factor'], 2)})",
+                f"{sm['wall_seconds']:.2f} s (x{num(sm['realtime_factor'], 3)}, {r.loop})",
             ]
         )
     section.blocks.append(
@@ -997,7 +1023,7 @@ def simulations_stage(ctx: StageContext, section: Section) -> None:
                         "max other rotation error [mrad]",
                         "tensions [N]",
                         "saturated steps",
-                        "wall (real-time factor)",
+                        "wall (real-time factor, loop)",
                     ],
                     detail,
                     caption="Errors of the moved coordinate(s); 'other': the largest error of "
@@ -1019,6 +1045,8 @@ def simulations_stage(ctx: StageContext, section: Section) -> None:
                 "scenario": r.run.scenario,
                 "duration": r.run.duration,
                 "error": r.error,
+                "loop": r.loop,
+                "fallback": r.fallback,
                 "summary": r.summary,
             }
             for r in records
