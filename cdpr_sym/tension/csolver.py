@@ -28,7 +28,7 @@
   is -1/+1 at fmin/fmax (optimal) or the conflicting limits (infeasible).
 
 :class:`CTension` compiles the file with the system C compiler (``cc``, or ``$CC``) into a
-cached shared library and calls it through ctypes.
+cached shared library (:func:`cache_dir`) and calls it through ctypes.
 """
 
 from __future__ import annotations
@@ -38,6 +38,7 @@ import hashlib
 import os
 import shutil
 import subprocess
+import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -487,11 +488,15 @@ def generate_source(spec: RobotSpec, model: Any = None) -> str:
 
 
 def cache_dir() -> Path:
-    """Where compiled libraries are kept: ``$CDPR_SYM_CACHE`` or ``~/.cache/cdpr_sym``."""
-    root = os.environ.get("CDPR_SYM_CACHE") or os.path.join(
-        os.path.expanduser("~"), ".cache", "cdpr_sym"
-    )
-    return Path(root) / "tension"
+    """Where compiled libraries are kept: ``tension/`` in the codegen package's cache folder
+    (``$CDPR_SYM_CACHE``, else ``$XDG_CACHE_HOME/cdpr-sym`` or ``~/.cache/cdpr-sym``), or a
+    fresh temporary folder when ``CDPR_SYM_CACHE`` disables the cache."""
+    from cdpr_sym.codegen.cache import cache_root
+
+    root = cache_root()
+    if root is None:
+        return Path(tempfile.mkdtemp(prefix="cdpr-sym-tension-"))
+    return root / "tension"
 
 
 def compile_shared(source: str, name: str, folder: Path | None = None) -> Path:
