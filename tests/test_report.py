@@ -1,0 +1,246 @@
+"""`cdpr-sym report`: the quick report on a built-in robot and on a robot file, a robot whose
+home pose is infeasible (partial report, exit 3), refusal of a non-empty --out, bad input.
+
+The three real reports take about half a minute together: they share one compile cache
+(module scope), so the closed-loop C functions of ipanema1 are compiled once.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import re
+import shutil
+import subprocess
+import sys
+from html.parser import HTMLParser
+from pathlib import Path
+
+import pytest
+
+from cdpr_sym.cli import main
+from cdpr_sym.report.stages import STAGES
+from cdpr_sym.robot import builtin_path
+
+pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="needs the C compiler cc")
+
+IMAGE = re.compile(r"!\[[^\]]*\]\(([^)\s]+)\)")
+SUMMARY_ROW = re.compile(r"^\| (\d+) \| \[([^\]]+)\]\(#[^)]+\) \| ([^|]+) \|")
+VOID = {"meta", "img", "br", "hr", "link", "input"}
+
+
+class _Balance(HTMLParser):
+    """Checks that every non-void tag is closed in order."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.stack: list[str] = []
+        self.errors: list[str] = []
+
+    def handle_starttag(self, tag: str, attrs: list) -> None:
+        if tag not in VOID:
+            self.stack.append(tag)
+
+    def handle_endtag(self, tag: str) -> None:
+        if not self.stack or self.stack[-1] != tag:
+            self.errors.append(f"</{tag}> closes {self.stack[-1:] or 'nothing'}")
+        else:
+            self.stack.pop()
+
+
+def check_report(folder: Path, failed: set[str]) -> dict:
+    """The report in ``folder`` is complete: every stage in index.md and index.html, every
+    image link of index.md an existing file and embedded in index.html, exactly the stages
+    ``failed`` marked as failed. Returns report.json."""
+    md = (folder / "index.md").read_text(encoding="utf-8")
+    page = (folder / "index.html").read_text(encoding="utf-8")
+    doc = json.loads((folder / "report.json").read_text(encoding="utf-8"))
+    for i, stage in enumerate(STAGES, 1):
+        assert f"\n## {i}. {stage.title}\n" in md, stage.key
+        assert f'<h2 id="{stage.key}">' in page, stage.key
+    images = IMAGE.findall(md)
+    assert images, "index.md has no figures"
+    for name in images:
+        assert "/" not in name and (folder / name).is_file(), name
+        assert name.endswith(".png")
+    assert page.count('<img src="data:image/png;base64,') == len(images)
+    assert page.count("<img ") == len(images)  # nothing refers to a file outside the page
+    rows = [m.groups() for m in map(SUMMARY_ROW.match, md.splitlines()) if m]
+    assert [int(r[0]) for r in rows] == list(range(1, len(STAGES) + 1))
+    marked = {STAGES[int(i) - 1].key for i, _title, status in rows if "FAILED" in status}
+    assert marked == failed
+    assert {s["key"] for s in doc["stages"] if s["status"] == "failed"} == failed
+    assert set(doc["failed"]) == failed and doc["passed"] == (not failed)
+    assert md.count("**FAILED**: ") == len(failed)
+    assert page.count('<div class="error">') == len(failed)
+    checker = _Balance()
+    checker.feed(page)
+    assert not checker.errors and checker.stack == [], (checker.errors, checker.stack)
+    assert "Traceback" not in md
+    leftovers = [p.name for p in folder.parent.iterdir() if ".tmp-" in p.name]
+    assert not leftovers, leftovers
+    return doc
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory: pytest.TempPathFactory):
+    """One private compile cache for the module's reports."""
+    path = tmp_path_factory.mktemp("report-cache")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("CDPR_SYM_CACHE", str(path))
+        mp.delenv("CC", raising=False)
+        yield path
+
+
+@pytest.fixture(scope="module")
+def builtin_report(cache: Path, tmp_path_factory: pytest.TempPathFactory):
+    """``cdpr-sym report ipanema1 --quick --out DIR --json`` in this process."""
+    out = tmp_path_factory.mktemp("builtin") / "ipanema1-report"
+    stdout, stderr = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
+        status = main(["report", "ipanema1", "--quick", "--out", str(out), "--json"])
+    return status, out, stdout.getvalue(), stderr.getvalue()
+
+
+def test_quick_report_on_a_builtin_robot(builtin_report) -> None:
+    status, out, stdout, stderr = builtin_report
+    assert status == 0, stderr
+    doc = check_report(out, failed=set())
+    assert json.loads(stdout) == json.loads((out / "report.json").read_text())
+    assert doc["robot"] == "ipanema1" and doc["quick"] is True
+    # one progress line when each stage starts and one when it ends
+    for i, stage in enumerate(STAGES, 1):
+        assert f"[{i}/{len(STAGES)}] {stage.key} ...\n" in stderr
+        assert re.search(rf"\[{i}/{len(STAGES)}\] {stage.key}: done \(\d+\.\d s\)", stderr)
+    assert sorted(p.name for p in out.iterdir()) == sorted(doc["files"] + ["paper_audit.md"])
+
+
+def test_quick_report_contents_come_from_the_computations(builtin_report) -> None:
+    _status, out, _stdout, _stderr = builtin_report
+    doc = json.loads((out / "report.json").read_text())
+    stages = {s["key"]: s for s in doc["stages"]}
+    md = (out / "index.md").read_text()
+    # verification: every check ran and passed, the table shows them
+    verify = stages["verify"]["data"]["report"]
+    assert verify["passed"] and verify["skipped"] == 0
+    for check in verify["checks"]:
+        assert f"| {check['name']} | {check['reference']} |" in md
+    # workspace: the fraction printed is the one computed
+    ws = stages["workspace"]["data"]
+    assert 0 < ws["fraction"] < 1 and ws["home_feasible"]
+    assert f"({100 * ws['fraction']:.2f} %)" in md
+    # simulations: 4 controllers x 7 scenarios with the stated mismatch, finite errors
+    sim = stages["simulations"]["data"]
+    assert sim["mismatch"] == 0.2 and "mismatch D = 0.2" in md
+    runs = sim["runs"]
+    assert {(r["controller"], r["scenario"]) for r in runs} == {
+        (c, s)
+        for c in ("rnac", "pd", "ctc", "rnac-frozen")
+        for s in ("step-x", "step-y", "step-z", "step-theta", "step-phi", "step-psi", "track-xy")
+    }
+    for r in runs:
+        assert r["error"] is None
+        assert r["duration"] == (10.0 if r["scenario"] == "track-xy" else 5.0)
+        assert all(v is not None and v >= 0 for v in r["summary"]["rms_error"])
+    # the H-infinity design holds and its figure is there
+    assert stages["hinf"]["data"]["riccati"]["solvable"] is True
+    assert "hinf_region.png" in stages["hinf"]["figures"]
+    assert "versions" in stages and "casadi" in stages["versions"]["summary"]
+
+
+def test_quick_report_on_a_robot_file_in_a_temporary_folder(cache: Path, tmp_path: Path) -> None:
+    robot = tmp_path / "my_robot.toml"
+    shutil.copy(builtin_path("ipanema1"), robot)
+    proc = subprocess.run(
+        [sys.executable, "-m", "cdpr_sym", "report", robot.name, "--quick"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr
+    out = tmp_path / "reports" / "ipanema1"  # the default DIR: reports/<robot name>/
+    doc = check_report(out, failed=set())
+    assert doc["source"].endswith("my_robot.toml")
+    assert f"wrote {Path('reports') / 'ipanema1' / 'index.md'}" in proc.stdout
+    assert "Traceback" not in proc.stderr
+
+
+WEAK = "weak"
+
+
+def weak_robot(folder: Path) -> Path:
+    """ipanema1 with fmax = 5 N per cable: 8 cables cannot hold 25 kg, so home is infeasible."""
+    text = builtin_path("ipanema1").read_text()
+    text = text.replace('name = "ipanema1"', f'name = "{WEAK}"').replace(
+        "fmax = 720.0", "fmax = 5.0"
+    )
+    assert "fmax = 5.0" in text
+    path = folder / "weak.toml"
+    path.write_text(text)
+    return path
+
+
+def test_infeasible_home_gives_a_partial_report_and_exit_3(
+    cache: Path, tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    robot = weak_robot(tmp_path)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "old.txt").write_text("an earlier report")
+    status = main(["report", str(robot), "--quick", "--out", str(out), "--force"])
+    _stdout, err = capsys.readouterr()
+    assert status == 3
+    assert not (out / "old.txt").exists()  # --force replaced the folder
+    doc = check_report(out, failed={"workspace", "tension", "simulations"})
+    stages = {s["key"]: s for s in doc["stages"]}
+    assert "home pose is not wrench-feasible" in stages["workspace"]["error"]
+    assert "fmax" in stages["workspace"]["error"]
+    assert stages["simulations"]["error"].startswith("not run")
+    # the failed stages still show what they computed
+    assert "workspace.png" in stages["workspace"]["figures"]
+    assert "tension_track.png" in stages["tension"]["figures"]
+    assert "3 stage(s) failed: workspace, tension, simulations" in err
+    assert "Traceback" not in err
+
+
+def test_non_empty_out_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    out = tmp_path / "busy"
+    out.mkdir()
+    (out / "keep.txt").write_text("x")
+    assert main(["report", "ipanema1", "--out", str(out)]) == 2
+    _out, err = capsys.readouterr()
+    assert err.count("\n") == 1 and "not empty" in err and "--force" in err
+    assert [p.name for p in out.iterdir()] == ["keep.txt"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["busy"]
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["report", "no_such_robot"], "unknown robot"),
+        (["report", "ipanema1", "--out", ""], "empty string"),
+    ],
+)
+def test_bad_input_is_exit_2(argv: list[str], message: str, capsys: pytest.CaptureFixture) -> None:
+    assert main(argv) == 2
+    _out, err = capsys.readouterr()
+    assert err.count("\n") == 1 and message in err
+
+
+def test_out_that_is_a_file_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    path = tmp_path / "file"
+    path.write_text("x")
+    assert main(["report", "ipanema1", "--out", str(path)]) == 2
+    _out, err = capsys.readouterr()
+    assert "not a folder" in err and path.read_text() == "x"
+
+
+def test_bad_robot_file_is_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    path = tmp_path / "bad.toml"
+    path.write_text('name = "bad"\n[platform]\nmass = -1\n')
+    assert main(["report", str(path), "--out", str(tmp_path / "r")]) == 2
+    _out, err = capsys.readouterr()
+    assert err.count("\n") == 1 and "bad.toml" in err
+    assert not (tmp_path / "r").exists()
