@@ -113,7 +113,8 @@ def test_quick_report_on_a_builtin_robot(builtin_report) -> None:
     for i, stage in enumerate(STAGES, 1):
         assert f"[{i}/{len(STAGES)}] {stage.key} ...\n" in stderr
         assert re.search(rf"\[{i}/{len(STAGES)}\] {stage.key}: done \(\d+\.\d s\)", stderr)
-    assert sorted(p.name for p in out.iterdir()) == sorted(doc["files"] + ["paper_audit.md"])
+    assert sorted(p.name for p in out.iterdir()) == doc["files"]
+    assert {"index.md", "index.html", "report.json", "paper_audit.md"} <= set(doc["files"])
 
 
 def test_quick_report_contents_come_from_the_computations(builtin_report) -> None:

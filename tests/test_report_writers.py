@@ -165,7 +165,12 @@ def test_failed_stages_are_shown_and_the_others_run(spec, tmp_path: Path) -> Non
     page = (out / "index.html").read_text()
     assert page.count("<details><summary>traceback</summary>") == 1
     doc = json.loads((out / "report.json").read_text())
-    assert doc["failed"] == ["no", "bug"] and doc["files"][-1] == "a.png"
+    assert doc["failed"] == ["no", "bug"] and doc["files"] == [
+        "a.png",
+        "index.html",
+        "index.md",
+        "report.json",
+    ]
     text = "".join(lines)
     assert "[1/3] draw ...\n[1/3] draw: done (" in text
     assert "[2/3] no: FAILED (" in text and "): the answer is no\n" in text

@@ -267,7 +267,8 @@ def build_report(
                     raise RuntimeError(f"stage {s.key} references a missing figure {name}")
         (tmp / "index.md").write_text(to_markdown(doc), encoding="utf-8")
         (tmp / "index.html").write_text(to_html(doc, tmp), encoding="utf-8")
-        summary = _summary(spec, out, settings, doc, seconds)
+        files = sorted({p.name for p in tmp.iterdir()} | {"report.json"})
+        summary = _summary(spec, out, settings, doc, seconds, files)
         from cdpr_sym.cli.common import to_jsonable
 
         (tmp / "report.json").write_text(
@@ -282,7 +283,12 @@ def build_report(
 
 
 def _summary(
-    spec: RobotSpec, out: Path, settings: ReportSettings, doc: Document, seconds: float
+    spec: RobotSpec,
+    out: Path,
+    settings: ReportSettings,
+    doc: Document,
+    seconds: float,
+    files: list[str],
 ) -> dict[str, Any]:
     return {
         "robot": spec.name,
@@ -292,8 +298,7 @@ def _summary(
         "passed": not doc.failed,
         "failed": [s.key for s in doc.failed],
         "seconds": seconds,
-        "files": ["index.md", "index.html", "report.json"]
-        + sorted({f for s in doc.sections for f in s.figures()}),
+        "files": files,
         "stages": [
             {
                 "key": s.key,
