@@ -88,6 +88,8 @@ def random_inputs(
         return rng.uniform(spec.fmin, spec.fmax, size=(n, spec.num_cables))
     if name == "w_ext":
         return rng.normal(scale=20.0, size=(n, 6))
+    if name == "qdd":
+        return rng.normal(size=(n, 6))
     if name in ("x", "centres", "weights"):
         return rng.uniform(-1.0, 1.0, size=(n, *port.shape))
     if name == "inv_widths":
@@ -271,6 +273,10 @@ def test_manifest_contract(built: Built) -> None:
         "rbf": (
             [("x", [2, 1]), ("centres", [14, 1]), ("inv_widths", [14, 1]), ("weights", [7, 1])],
             [("y", [1, 1]), ("Phi", [7, 1]), ("A", [14, 7]), ("B", [14, 7])],
+        ),
+        "tension": (
+            [("q", [6, 1]), ("qd", [6, 1]), ("qdd", [6, 1]), ("w_ext", [6, 1])],
+            [("f", [m, 1]), ("status", [1, 1]), ("residual", [1, 1]), ("active", [m, 1])],
         ),
     }
     assert list(manifest["functions"]) == list(table)

@@ -61,7 +61,8 @@ def test_codegen_writes_everything_then_hits_the_cache(
     assert "warning" not in err
     assert first["files"] == FILES and sorted(os.listdir(tmp_path / "a")) == FILES
     assert first["compiled"] is True and first["library"] == "libipanema1.so"
-    assert first["functions"]["rbf"] == "ipanema1_rbf" and len(first["functions"]) == 10
+    assert first["functions"]["rbf"] == "ipanema1_rbf" and len(first["functions"]) == 11
+    assert first["functions"]["tension"] == "ipanema1_tension"
     assert first["compiler_warnings"] == ""
     assert first["digest"] == load_robot("ipanema1").digest()
     status, second, err = codegen(capsys, "ipanema1", "--out", str(tmp_path / "b"), "--json")

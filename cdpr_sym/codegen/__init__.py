@@ -21,7 +21,14 @@ symbol                         inputs                                         ou
 ``<name>_forward_dynamics``    q (6), qd (6), f (m), w_ext (6)                qdd (6)
 ``<name>_rbf``                 x (n), centres (n l), inv_widths (n l),        y (1), Phi (l),
                                weights (l)                                    A, B (n l x l)
+``<name>_tension``             q, qd, qdd, w_ext (6)                          f (m), status (1),
+                                                                              residual (1),
+                                                                              active (m)
 =============================  =============================================  ==================
+
+``<name>_tension`` is the fast tension solver (:mod:`cdpr_sym.tension.symbolic`): the dual
+active-set method for the midpoint objective with a fixed number of steps, status 0 optimal,
+1 infeasible, 2 singular (f is zero unless optimal).
 
 Every symbol ``f`` also has ``f_batch(n, arg, res)`` (n points in one call) and the library has
 ``<name>_robot_digest()``.
@@ -29,8 +36,8 @@ Every symbol ``f`` also has ``f_batch(n, arg, res)`` (n points in one call) and 
 Adding a generated function (the hook)
 --------------------------------------
 The list above is ONE registry, :func:`cdpr_sym.codegen.registry.generated_functions`, a dict
-``suffix -> casadi.Function``. To generate, e.g., the fast tension solver as
-``<name>_tension``, add one entry there::
+``suffix -> casadi.Function``. A new generated function is one entry there, as the tension
+solver's is::
 
     functions["tension"] = tension_function(model, name=f"{name}_tension")
 

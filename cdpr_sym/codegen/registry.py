@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 import casadi as ca
 
 from cdpr_sym.errors import InputError
+from cdpr_sym.tension.symbolic import tension_function
 from cdpr_sym.symbolic.rbf import DEFAULT_INPUTS, DEFAULT_NEURONS, rbf_function
 
 if TYPE_CHECKING:
@@ -88,8 +89,7 @@ def generated_functions(
         suffix: renamed(model.functions[suffix], f"{name}_{suffix}") for suffix in MODEL_FUNCTIONS
     }
     functions["rbf"] = rbf_function(rbf_inputs, rbf_neurons, name=f"{name}_rbf")
-    # Hook for more generated functions, e.g. the fast tension solver:
-    #     functions["tension"] = tension_function(model, name=f"{name}_tension")
+    functions["tension"] = tension_function(model, name=f"{name}_tension")
     return functions
 
 
