@@ -18,8 +18,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``report`` subcommand."""
     p = sub.add_parser(
         "report",
-        help="the whole job on one robot: verified model, C code, workspace, tensions, "
-        "controller design and closed-loop comparison, as Markdown and HTML with figures",
+        help="the whole job on one robot: a verified report with figures (Markdown, HTML)",
         description=(
             "Write a report on ROBOT into DIR: the robot and a 3D figure at home, the model "
             "verified (as `cdpr-sym verify`), the generated C code with its compile time and "
