@@ -187,7 +187,7 @@ def tension_figure(
     NaN samples (no feasible tension) leave gaps. The limit lines are the smallest fmin and
     the largest fmax of the cables.
     """
-    fig = _figure(10, 4)
+    fig = _figure(10, 4.3)
     ax = fig.add_subplot()
     for i in range(tensions.shape[1]):
         ax.plot(t, tensions[:, i], lw=1, label=f"f{i + 1}")
@@ -196,9 +196,9 @@ def tension_figure(
     ax.set_xlabel("t [s]")
     ax.set_ylabel("tension [N]")
     ax.grid(alpha=0.3)
-    ax.legend(ncol=min(tensions.shape[1] + 2, 10), fontsize=7, loc="upper right")
     ax.set_title(title, fontsize=10)
-    fig.tight_layout()
+    _shared_legend(fig, ax, min(tensions.shape[1] + 2, 12))
+    fig.tight_layout(rect=(0, 0.08, 1, 1))
     return _save(fig, path)
 
 
