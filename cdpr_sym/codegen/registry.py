@@ -13,8 +13,8 @@ from typing import TYPE_CHECKING
 import casadi as ca
 
 from cdpr_sym.errors import InputError
-from cdpr_sym.tension.symbolic import tension_function
 from cdpr_sym.symbolic.rbf import DEFAULT_INPUTS, DEFAULT_NEURONS, rbf_function
+from cdpr_sym.tension.symbolic import tension_function
 
 if TYPE_CHECKING:
     from cdpr_sym.model import CdprModel

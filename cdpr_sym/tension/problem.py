@@ -327,9 +327,9 @@ class CableWrench:
         wrench are zero). Rows where P(q) is singular get NaN in w_c."""
         q = as_poses(q)
         n = q.shape[0]
-        qd = np.zeros((n, 6)) if qd is None else _rows(qd, n, "qd")
-        qdd = np.zeros((n, 6)) if qdd is None else _rows(qdd, n, "qdd")
-        w_ext = np.zeros((n, 6)) if w_ext is None else _rows(w_ext, n, "w_ext")
+        qd = np.zeros((n, 6)) if qd is None else rows6(qd, n, "qd")
+        qdd = np.zeros((n, 6)) if qdd is None else rows6(qdd, n, "qdd")
+        w_ext = np.zeros((n, 6)) if w_ext is None else rows6(w_ext, n, "w_ext")
         m = self.model.spec.num_cables
         fun = self._maps.get(n)
         if fun is None:
@@ -344,7 +344,9 @@ class CableWrench:
         return w, wc
 
 
-def _rows(value: Any, n: int, name: str) -> np.ndarray:
+def rows6(value: Any, n: int, name: str) -> np.ndarray:
+    """``value`` as n rows of 6 finite numbers (one 6-vector is repeated); InputError naming
+    ``name`` otherwise."""
     arr = np.asarray(value, dtype=float)
     if arr.ndim == 1:
         arr = np.broadcast_to(arr, (n, arr.shape[0]))
@@ -352,4 +354,4 @@ def _rows(value: Any, n: int, name: str) -> np.ndarray:
         raise InputError(f"{name}: expected {n} rows of 6 numbers, got shape {np.shape(value)}")
     if not np.all(np.isfinite(arr)):
         raise InputError(f"{name}: expected finite numbers")
-    return np.ascontiguousarray(arr)
+    return np.array(arr)  # a copy: callers may write into it

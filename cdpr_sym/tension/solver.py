@@ -34,6 +34,7 @@ from cdpr_sym.tension.problem import (
     as_poses,
     euler_singular,
     make_objective,
+    rows6,
     static_wrench,
     wrench_matrices,
 )
@@ -119,7 +120,7 @@ class TensionSolver:
             w_c = static_wrench(self.spec, q)
             w_c[euler_singular(q)] = np.nan
             if w_ext is not None:
-                w_c = w_c - _rows6(w_ext, n, "w_ext")
+                w_c = w_c - rows6(w_ext, n, "w_ext")
             return w_mat, w_c
         if self._cable_wrench is None:
             self._cable_wrench = CableWrench(self.model)
@@ -140,7 +141,7 @@ class TensionSolver:
     def solve_wrench(self, q: Any, wrench: Any) -> TensionResult:
         """Tensions with W(q) f = ``wrench`` given directly (N, 6) instead of from dynamics."""
         q = as_poses(q)
-        w_c = _rows6(wrench, q.shape[0], "wrench")
+        w_c = rows6(wrench, q.shape[0], "wrench")
         return self.solve_matrices(wrench_matrices(self.spec, q), w_c)
 
     def solve_matrices(self, w_mat: np.ndarray, wrench: np.ndarray) -> TensionResult:
@@ -238,9 +239,9 @@ class TensionSolver:
         n = q.shape[0]
         status, f, active, w_c, w_mat = self._c.solve(
             q,
-            None if qd is None else _rows6(qd, n, "qd"),
-            None if qdd is None else _rows6(qdd, n, "qdd"),
-            None if w_ext is None else _rows6(w_ext, n, "w_ext"),
+            None if qd is None else rows6(qd, n, "qd"),
+            None if qdd is None else rows6(qdd, n, "qdd"),
+            None if w_ext is None else rows6(w_ext, n, "w_ext"),
             self.objective.name,
         )
         result = self._result(w_mat, w_c, status, f, active, {})
@@ -255,17 +256,6 @@ def _binding(f: np.ndarray, fmin: np.ndarray, fmax: np.ndarray) -> np.ndarray:
         low = np.abs(f - fmin) <= tol
         high = np.abs(f - fmax) <= tol
     return np.where(low, -1, np.where(high, 1, 0)).astype(np.int8)
-
-
-def _rows6(value: Any, n: int, name: str) -> np.ndarray:
-    arr = np.asarray(value, dtype=float)
-    if arr.ndim == 1:
-        arr = np.broadcast_to(arr, (n, arr.shape[0]))
-    if arr.shape != (n, 6):
-        raise InputError(f"{name}: expected {n} rows of 6 numbers, got shape {np.shape(value)}")
-    if not np.all(np.isfinite(arr)):
-        raise InputError(f"{name}: expected finite numbers")
-    return np.array(arr)
 
 
 __all__ = ["TensionSolver", "METHODS", "OPTIMAL", "INFEASIBLE", "SINGULAR"]
