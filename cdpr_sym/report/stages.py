@@ -772,6 +772,10 @@ def paper_audit_stage(ctx: StageContext, section: Section) -> None:
 # -- 8. closed-loop simulations --------------------------------------------------------------
 
 
+#: x, y, z: the coordinates of the whole position error.
+POSITION = [0, 1, 2]
+
+
 def _moved(scenario: str) -> list[int]:
     """Coordinates a scenario moves (x, y for track-xy; the stepped one for a step)."""
     if scenario == "track-xy":
@@ -874,21 +878,30 @@ def simulations_stage(ctx: StageContext, section: Section) -> None:
     by = {(r.run.scenario, r.run.controller): r for r in good}
     # The comparison tables: RMS and final error of the moved coordinate(s).
     names = list(st.controllers)
-    for key, caption in (
+    for key, caption, position in (
         (
             "rms_error",
             "RMS tracking error of the moved coordinate(s) over the run (the x-y "
             "position error for track-xy):",
+            False,
         ),
         (
             "final_error",
             "Error of the moved coordinate(s) at the end of the run (the steady "
             "state of a step; the x-y position error for track-xy):",
+            False,
+        ),
+        (
+            "rms_error",
+            "RMS of the whole position error |(e_x, e_y, e_z)| over the run: the coordinates "
+            "that should stay at home count too (a controller that tracks x and y but lets z "
+            "drift is not better):",
+            True,
         ),
     ):
         rows = []
         for s in st.scenarios:
-            coords = _moved(s)
+            coords = POSITION if position else _moved(s)
             unit, scale = _unit(coords)
             row = [s, unit]
             for c in st.controllers:
@@ -1053,7 +1066,7 @@ def simulations_stage(ctx: StageContext, section: Section) -> None:
         ],
     }
     lead = "track-xy" if "track-xy" in st.scenarios else st.scenarios[0]
-    coords = _moved(lead)
+    coords = POSITION if lead == "track-xy" else _moved(lead)
     unit, scale = _unit(coords)
     parts = []
     for c in st.controllers:
@@ -1062,7 +1075,9 @@ def simulations_stage(ctx: StageContext, section: Section) -> None:
             rms = np.sqrt(np.sum(np.asarray(rec.summary["rms_error"])[coords] ** 2))
             parts.append(f"{c} {num(scale * rms, 3)}")
     section.summary = (
-        f"{len(runs)} runs, mismatch {st.mismatch:g}; RMS error on {lead} [{unit}]: "
+        f"{len(runs)} runs, mismatch {st.mismatch:g}; RMS "
+        + ("position error |e_xyz|" if lead == "track-xy" else "error")
+        + f" on {lead} [{unit}]: "
         + ", ".join(parts)
     )
     failed = [r for r in records if r.error is not None]
