@@ -22,6 +22,7 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import os
+import tempfile
 import time
 from pathlib import Path
 
@@ -153,7 +154,8 @@ def closed_loop_source(spec: RobotSpec, law: ControlLaw, plant_step: ca.Function
 
 
 def compile_source(source: str, stem: str) -> tuple[Path, float]:
-    """Compile C source into a shared library, cached by its SHA-256.
+    """Compile C source into a shared library, cached by its SHA-256 in the codegen cache
+    (:func:`cdpr_sym.codegen.cache.cache_root`; ``CDPR_SYM_CACHE=off`` compiles every time).
 
     Returns
     -------
@@ -164,8 +166,11 @@ def compile_source(source: str, stem: str) -> tuple[Path, float]:
     from cdpr_sym.codegen.compiler import compile_library, find_compiler
 
     digest = hashlib.sha256(source.encode()).hexdigest()
-    root = cache_root() or Path(os.environ.get("TMPDIR", "/tmp")) / "cdpr-sym-nocache"
-    folder = root / "closed-loop" / digest[:24]
+    root = cache_root()
+    if root is None:  # cache disabled: a private folder, compiled every time
+        folder = Path(tempfile.mkdtemp(prefix="cdpr-sym-loop-"))
+    else:
+        folder = root / "closed-loop" / digest[:24]
     library = folder / f"lib{stem}.so"
     if library.exists():
         return library, 0.0
