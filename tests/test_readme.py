@@ -19,7 +19,7 @@ README = (ROOT / "README.md").read_text()
 def test_readme_opens_with_the_two_commands_and_ci_runs_the_second() -> None:
     first_block = re.search(r"```sh\n(.*?)```", README, re.S).group(1).strip().splitlines()
     assert first_block == [
-        "pip install . && cdpr-sym report --force",
+        "pip install '.[engines]' && cdpr-sym report --force",
         "pip install '.[test]' && python -m pytest",
     ]
     assert first_block[1] in (ROOT / ".ci" / "run").read_text()
