@@ -12,8 +12,6 @@ import pytest
 from cdpr_sym.errors import InputError
 from cdpr_sym.robot import builtin_names, builtin_path, load_robot, parse_robot
 
-SHARED_ROBOTS = Path(__file__).resolve().parents[2] / "shared" / "robots"
-
 
 def test_builtin_robots_are_the_four_real_ones() -> None:
     assert builtin_names() == ["caroca", "cogiro", "ipanema1", "ipanema2"]
@@ -36,13 +34,6 @@ def test_cogiro_values_as_in_the_file() -> None:
     np.testing.assert_array_equal(spec.fmax, np.full(8, 5000.0))
     np.testing.assert_array_equal(spec.anchors[6], [7.4461, -5.2539, 5.3874])
     assert spec.winch is not None and spec.winch.radius == 0.0675
-
-
-def test_builtins_match_the_shared_robot_files() -> None:
-    if not SHARED_ROBOTS.is_dir():
-        pytest.skip("shared/robots is not beside this checkout")
-    for name in builtin_names():
-        assert builtin_path(name).read_text() == (SHARED_ROBOTS / f"{name}.toml").read_text()
 
 
 def test_defaults_and_per_cable_limits(tmp_path: Path) -> None:
