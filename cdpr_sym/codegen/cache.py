@@ -81,3 +81,54 @@ def store(root: Path | None, key: str, folder: Path, library: str) -> Path | Non
         shutil.rmtree(tmp, ignore_errors=True)
         return lookup(root, key, manifest, library)
     return entry
+
+
+def compile_cached(
+    source: str, stem: str, kind: str, folder: Path | None = None
+) -> tuple[Path, float]:
+    """Compile one C source into ``lib<stem>.so``, cached by the source's SHA-256.
+
+    Used for the libraries other modules generate (the tension solver, the closed loop):
+    ``<cache root>/<kind>/<hash>/lib<stem>.so``, or a fresh temporary folder when the cache is
+    disabled; ``folder`` overrides the place. Written under temporary names and renamed, so a
+    concurrent or interrupted build never leaves a half-written library.
+
+    Returns
+    -------
+    (pathlib.Path, float)
+        The library and the compile time in seconds (0 when it was cached).
+
+    Raises
+    ------
+    cdpr_sym.codegen.compiler.CompilerError
+        No C compiler, or the compilation failed.
+    """
+    import tempfile
+
+    from cdpr_sym.codegen.compiler import compile_library, find_compiler
+
+    digest = hashlib.sha256(source.encode()).hexdigest()[:24]
+    if folder is None:
+        root = cache_root()
+        if root is None:
+            folder = Path(tempfile.mkdtemp(prefix=f"cdpr-sym-{kind}-"))
+        else:
+            folder = root / kind / digest
+    else:
+        folder = folder / digest
+    library = folder / f"lib{stem}.so"
+    if library.exists():
+        return library, 0.0
+    folder.mkdir(parents=True, exist_ok=True)
+    tag = f"{os.getpid()}.{secrets.token_hex(4)}"
+    src_tmp = folder / f".{tag}.{stem}.c"
+    src_tmp.write_text(source, encoding="utf-8")
+    lib_tmp = f".{tag}.lib{stem}.so"
+    try:
+        out = compile_library(find_compiler(), folder, src_tmp.name, lib_tmp)
+        os.replace(folder / lib_tmp, library)
+        os.replace(src_tmp, folder / f"{stem}.c")
+    finally:
+        src_tmp.unlink(missing_ok=True)
+        (folder / lib_tmp).unlink(missing_ok=True)
+    return library, out.seconds

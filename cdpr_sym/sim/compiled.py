@@ -20,15 +20,12 @@ with the system C compiler and cached by the SHA-256 of its source.
 from __future__ import annotations
 
 import ctypes
-import hashlib
-import os
-import tempfile
 import time
-from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
+from cdpr_sym.codegen.cache import compile_cached
 from cdpr_sym.control.laws import ControlLaw
 from cdpr_sym.robot import RobotSpec
 from cdpr_sym.sim.tension_stage import SATURATION_MU
@@ -153,37 +150,6 @@ def closed_loop_source(spec: RobotSpec, law: ControlLaw, plant_step: ca.Function
     return header + defines + gen.dump() + SOLVER_C + loop
 
 
-def compile_source(source: str, stem: str) -> tuple[Path, float]:
-    """Compile C source into a shared library, cached by its SHA-256 in the codegen cache
-    (:func:`cdpr_sym.codegen.cache.cache_root`; ``CDPR_SYM_CACHE=off`` compiles every time).
-
-    Returns
-    -------
-    (pathlib.Path, float)
-        The library and the compile time in seconds (0 on a cache hit).
-    """
-    from cdpr_sym.codegen.cache import cache_root
-    from cdpr_sym.codegen.compiler import compile_library, find_compiler
-
-    digest = hashlib.sha256(source.encode()).hexdigest()
-    root = cache_root()
-    if root is None:  # cache disabled: a private folder, compiled every time
-        folder = Path(tempfile.mkdtemp(prefix="cdpr-sym-loop-"))
-    else:
-        folder = root / "closed-loop" / digest[:24]
-    library = folder / f"lib{stem}.so"
-    if library.exists():
-        return library, 0.0
-    folder.mkdir(parents=True, exist_ok=True)
-    tmp = folder / f".{os.getpid()}.{stem}.c"
-    tmp.write_text(source, encoding="utf-8")
-    lib_tmp = f".{os.getpid()}.lib{stem}.so"
-    out = compile_library(find_compiler(), folder, tmp.name, lib_tmp)
-    os.replace(folder / lib_tmp, library)
-    os.replace(tmp, folder / f"{stem}.c")
-    return library, out.seconds
-
-
 class CompiledLoop:
     """The compiled closed loop of one (robot, control law, plant).
 
@@ -202,7 +168,9 @@ class CompiledLoop:
         self.law = law
         self.source = closed_loop_source(spec, law, plant_step)
         start = time.perf_counter()
-        self.library, self.compile_seconds = compile_source(self.source, "closed_loop")
+        self.library, self.compile_seconds = compile_cached(
+            self.source, "closed_loop", "closed-loop"
+        )
         self.build_seconds = time.perf_counter() - start
         self._lib = ctypes.CDLL(str(self.library))
         fn = self._lib.cdpr_closed_loop

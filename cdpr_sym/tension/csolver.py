@@ -28,24 +28,18 @@
   is -1/+1 at fmin/fmax (optimal) or the conflicting limits (infeasible).
 
 :class:`CTension` compiles the file with the system C compiler (``cc``, or ``$CC``) into a
-cached shared library (:func:`cache_dir`) and calls it through ctypes.
+cached shared library (:func:`compile_shared`) and calls it through ctypes.
 """
 
 from __future__ import annotations
 
 import ctypes
-import hashlib
-import os
-import shutil
-import subprocess
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
-from cdpr_sym.errors import CdprError
 from cdpr_sym.robot import RobotSpec
 from cdpr_sym.tension.fast import DEPENDENT_TOL, TOL
 from cdpr_sym.tension.problem import EULER_TOL, RANK_RTOL
@@ -487,38 +481,13 @@ def generate_source(spec: RobotSpec, model: Any = None) -> str:
     return header + defines + gen.dump() + SOLVER_C + robot
 
 
-def cache_dir() -> Path:
-    """Where compiled libraries are kept: ``tension/`` in the codegen package's cache folder
-    (``$CDPR_SYM_CACHE``, else ``$XDG_CACHE_HOME/cdpr-sym`` or ``~/.cache/cdpr-sym``), or a
-    fresh temporary folder when ``CDPR_SYM_CACHE`` disables the cache."""
-    from cdpr_sym.codegen.cache import cache_root
-
-    root = cache_root()
-    if root is None:
-        return Path(tempfile.mkdtemp(prefix="cdpr-sym-tension-"))
-    return root / "tension"
-
-
 def compile_shared(source: str, name: str, folder: Path | None = None) -> Path:
-    """Compile C source into a shared library (cached by the hash of the source)."""
-    compiler = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
-    if not compiler:
-        raise CdprError("no C compiler found (set CC or install cc) for the C tension solver")
-    digest = hashlib.sha256(source.encode()).hexdigest()[:16]
-    folder = (folder or cache_dir()) / digest
-    lib = folder / f"lib{name}_tension.so"
-    if lib.exists():
-        return lib
-    folder.mkdir(parents=True, exist_ok=True)
-    src = folder / f"{name}_tension.c"
-    src.write_text(source, encoding="utf-8")
-    tmp = folder / f".lib{name}_tension.{os.getpid()}.so"
-    cmd = [compiler, "-O2", "-std=c99", "-shared", "-fPIC", "-o", str(tmp), str(src), "-lm"]
-    proc = subprocess.run(cmd, capture_output=True, text=True)
-    if proc.returncode != 0:
-        raise CdprError(f"compiling {src} failed: {proc.stderr.strip()[:2000]}")
-    os.replace(tmp, lib)
-    return lib
+    """Compile the solver's C source into ``lib<name>_tension.so``, cached by the source's hash
+    in the codegen cache (``tension/``; :func:`cdpr_sym.codegen.cache.compile_cached`)."""
+    from cdpr_sym.codegen.cache import compile_cached
+
+    library, _ = compile_cached(source, f"{name}_tension", "tension", folder)
+    return library
 
 
 _DP = ctypes.POINTER(ctypes.c_double)
@@ -540,7 +509,7 @@ class CTension:
     model : CdprModel, optional
         Its model (built when not given).
     folder : pathlib.Path, optional
-        Build folder (default :func:`cache_dir`).
+        Build folder (default: the codegen cache, ``tension/``).
     """
 
     def __init__(self, spec: RobotSpec, model: Any = None, folder: Path | None = None) -> None:
