@@ -64,16 +64,20 @@ def _weights_csv(result: SimulationResult, path: Path) -> Path:
     return _write(path, header, rows)
 
 
+def _save(fig, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    return path
+
+
 def plot_result(result: SimulationResult, folder: Path) -> list[Path]:
     """Desired vs actual per coordinate (Figs 6-11), tracking errors, and the tensions with
-    their limits (Fig 13)."""
-    import matplotlib
+    their limits (Fig 13), as tracking.png, errors.png and tensions.png."""
+    from matplotlib.figure import Figure  # no pyplot: no global backend or figure state
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    files = []
-    fig, axes = plt.subplots(3, 2, figsize=(10, 8), sharex=True)
+    title = f"{result.robot}: {result.controller} on {result.scenario}"
+    fig = Figure(figsize=(10, 8))
+    axes = fig.subplots(3, 2, sharex=True)
     for j, ax in enumerate(axes.T.ravel()):
         ax.plot(result.t, result.q_ref[:, j], "k--", lw=1.2, label="desired")
         ax.plot(result.t, result.q[:, j], "C0", lw=1.2, label="actual")
@@ -82,39 +86,30 @@ def plot_result(result: SimulationResult, folder: Path) -> list[Path]:
     for ax in axes[-1]:
         ax.set_xlabel("t [s]")
     axes[0, 0].legend(loc="best")
-    fig.suptitle(f"{result.robot}: {result.controller} on {result.scenario}")
-    fig.tight_layout()
-    files.append(folder / "tracking.png")
-    fig.savefig(files[-1], dpi=110)
-    plt.close(fig)
+    fig.suptitle(title)
+    files = [_save(fig, folder / "tracking.png")]
 
-    fig, ax = plt.subplots(figsize=(10, 4))
-    err = result.errors
+    fig = Figure(figsize=(10, 4))
+    ax = fig.subplots()
     for j in range(6):
-        ax.plot(result.t, err[:, j], lw=1, label=f"{COORDINATES[j]} [{UNITS[j]}]")
+        ax.plot(result.t, result.errors[:, j], lw=1, label=f"{COORDINATES[j]} [{UNITS[j]}]")
     ax.set_xlabel("t [s]")
     ax.set_ylabel("error q_m - q")
     ax.grid(alpha=0.3)
     ax.legend(ncol=3, fontsize=8)
-    ax.set_title(f"{result.robot}: tracking errors of {result.controller} on {result.scenario}")
-    fig.tight_layout()
-    files.append(folder / "errors.png")
-    fig.savefig(files[-1], dpi=110)
-    plt.close(fig)
+    ax.set_title(f"{title}: tracking errors")
+    files.append(_save(fig, folder / "errors.png"))
 
-    fig, ax = plt.subplots(figsize=(10, 4))
-    t = result.t[:-1]
+    fig = Figure(figsize=(10, 4))
+    ax = fig.subplots()
     for i in range(result.tensions.shape[1]):
-        ax.plot(t, result.tensions[:, i], lw=1, label=f"f{i + 1}")
+        ax.plot(result.t[:-1], result.tensions[:, i], lw=1, label=f"f{i + 1}")
     ax.axhline(float(result.fmin.min()), color="r", ls=":", label="fmin")
     ax.axhline(float(result.fmax.max()), color="r", ls="--", label="fmax")
     ax.set_xlabel("t [s]")
     ax.set_ylabel("tension [N]")
     ax.grid(alpha=0.3)
     ax.legend(ncol=5, fontsize=8)
-    ax.set_title(f"{result.robot}: cable tensions ({result.controller}, {result.scenario})")
-    fig.tight_layout()
-    files.append(folder / "tensions.png")
-    fig.savefig(files[-1], dpi=110)
-    plt.close(fig)
+    ax.set_title(f"{title}: cable tensions")
+    files.append(_save(fig, folder / "tensions.png"))
     return files
