@@ -291,3 +291,12 @@ def test_user_trajectory_from_csv(tmp_path: Path, capsys) -> None:
     assert status == 0 and doc["duration"] == pytest.approx(10.0)
     builtin = run("ipanema1", "rnac", "track-xy", duration=10.0).summary()
     np.testing.assert_allclose(doc["rms_error"][:2], builtin["rms_error"][:2], rtol=0.05)
+
+
+def test_cli_choices_match_the_package() -> None:
+    from cdpr_sym.cli import simulate_cmd
+    from cdpr_sym.control import CONTROLLERS
+    from cdpr_sym.sim.scenarios import SCENARIOS
+
+    assert simulate_cmd.CONTROLLERS == CONTROLLERS
+    assert simulate_cmd.SCENARIOS == SCENARIOS

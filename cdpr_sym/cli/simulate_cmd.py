@@ -14,6 +14,8 @@ from cdpr_sym.cli.common import (
     print_json,
 )
 
+# Literal copies of cdpr_sym.control.CONTROLLERS and cdpr_sym.sim.scenarios.SCENARIOS, so that
+# building the parser imports no casadi (tests/test_simulate.py keeps them equal).
 CONTROLLERS = ["rnac", "pd", "ctc", "rnac-frozen"]
 SCENARIOS = ["step-x", "step-y", "step-z", "step-theta", "step-phi", "step-psi", "track-xy"]
 
