@@ -22,12 +22,12 @@ COMMAND_MODULES = [
     "robots_cmd",
     "show_cmd",
     "eval_cmd",
-    "hinf_cmd",
     "verify_cmd",
     "codegen_cmd",
-    "simulate_cmd",
     "tension_cmd",
     "workspace_cmd",
+    "hinf_cmd",
+    "simulate_cmd",
     "report_cmd",
 ]
 
