@@ -34,7 +34,6 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -42,6 +41,7 @@ import numpy as np
 from cdpr_sym.codegen import build, load
 from cdpr_sym.model import CdprModel
 from cdpr_sym.robot import RobotSpec, builtin_names, load_robot
+from cdpr_sym.timing import best_time
 
 TERMS = ("lengths", "jacobian", "mass_matrix", "coriolis_qd", "gravity")
 RIGID = ("mass_matrix", "coriolis_qd", "gravity")
@@ -87,16 +87,6 @@ def pinocchio_model(spec: RobotSpec):
     model.appendBodyToJoint(rot, pin.Inertia(spec.mass, spec.com, spec.inertia), pin.SE3.Identity())
     model.gravity.linear = np.asarray(spec.gravity, dtype=float)
     return pin, model, model.createData()
-
-
-def best(run: Callable[[], object], repeat: int) -> float:
-    """The shortest of ``repeat`` wall times of ``run()`` in seconds."""
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        run()
-        times.append(time.perf_counter() - start)
-    return min(times)
 
 
 def check_paths(model: CdprModel, lib, pin_parts, q: np.ndarray, qd: np.ndarray) -> None:
@@ -181,14 +171,14 @@ def time_robot(spec: RobotSpec, out: Path, args: argparse.Namespace) -> dict[str
 
     per = 1e6 / n_slow
     return {
-        "a": best(sx_loop, args.repeat) * per,
-        "b": best(compiled_loop, args.repeat) * per,
-        "c": best(batch_all, 3 * args.repeat) * 1e6 / args.poses,
-        "c_reused": best(batch_reused, 3 * args.repeat) * 1e6 / args.poses,
-        "d": best(pinocchio_loop, args.repeat) * per,
-        "b_rigid": best(compiled_rigid_loop, args.repeat) * per,
-        "c_rigid": best(batch_rigid, 3 * args.repeat) * 1e6 / args.poses,
-        "c_rigid_reused": best(batch_rigid_reused, 3 * args.repeat) * 1e6 / args.poses,
+        "a": best_time(sx_loop, args.repeat) * per,
+        "b": best_time(compiled_loop, args.repeat) * per,
+        "c": best_time(batch_all, 3 * args.repeat) * 1e6 / args.poses,
+        "c_reused": best_time(batch_reused, 3 * args.repeat) * 1e6 / args.poses,
+        "d": best_time(pinocchio_loop, args.repeat) * per,
+        "b_rigid": best_time(compiled_rigid_loop, args.repeat) * per,
+        "c_rigid": best_time(batch_rigid, 3 * args.repeat) * 1e6 / args.poses,
+        "c_rigid_reused": best_time(batch_rigid_reused, 3 * args.repeat) * 1e6 / args.poses,
     }
 
 

@@ -20,7 +20,6 @@ from __future__ import annotations
 import argparse
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
@@ -30,6 +29,7 @@ from cdpr_sym.robot import RobotSpec, load_robot
 from cdpr_sym.tension import TensionSolver
 from cdpr_sym.tension.csolver import CTension
 from cdpr_sym.tension.reference import solve_clarabel
+from cdpr_sym.timing import best_time
 
 
 def ring_robot(m: int) -> RobotSpec:
@@ -73,15 +73,6 @@ def states(spec: RobotSpec, n: int, seed: int = 1):  # noqa: ANN201
     return q, qd, qdd, w_ext
 
 
-def best_of(repeat: int, fun) -> float:  # noqa: ANN001
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        fun()
-        times.append(time.perf_counter() - start)
-    return min(times)
-
-
 def bench(spec: RobotSpec, n: int, n_ref: int, repeat: int, folder: Path) -> list[tuple]:
     model = CdprModel(spec)
     fast = TensionSolver(model)
@@ -116,23 +107,23 @@ def bench(spec: RobotSpec, n: int, n_ref: int, repeat: int, folder: Path) -> lis
     )
 
     # -- timing -----------------------------------------------------------------------------
-    t_ref = best_of(1, lambda: ref.solve_matrices(w_mat[sub], w_c[sub])) / n_ref
+    t_ref = best_time(lambda: ref.solve_matrices(w_mat[sub], w_c[sub]), 1) / n_ref
 
     def clarabel_all() -> None:
         for k in range(n_ref):
             solve_clarabel(w_mat[k], w_c[k], spec.fmin, spec.fmax, obj.weights, obj.reference)
 
-    t_cla = best_of(1, clarabel_all) / n_ref
-    t_fast = best_of(repeat, lambda: fast.solve_matrices(w_mat, w_c)) / n
+    t_cla = best_time(clarabel_all, 1) / n_ref
+    t_fast = best_time(lambda: fast.solve_matrices(w_mat, w_c), repeat) / n
     t_cqp = (
-        best_of(
-            repeat,
+        best_time(
             lambda: ctension.solve_qp(w_mat, w_c, spec.fmin, spec.fmax, obj.weights, obj.reference),
+            repeat,
         )
         / n
     )
-    t_full = best_of(repeat, lambda: ctension.solve(q, qd, qdd, w_ext, "midpoint")) / n
-    t_wc = best_of(repeat, lambda: fast.cable_wrench(q, qd, qdd, w_ext)) / n
+    t_full = best_time(lambda: ctension.solve(q, qd, qdd, w_ext, "midpoint"), repeat) / n
+    t_wc = best_time(lambda: fast.cable_wrench(q, qd, qdd, w_ext), repeat) / n
     rows = [
         ("reference (cvxpy + Clarabel)", t_ref),
         ("Clarabel direct", t_cla),

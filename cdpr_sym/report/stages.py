@@ -41,6 +41,7 @@ from cdpr_sym.report.document import (
 )
 from cdpr_sym.report.settings import ReportSettings
 from cdpr_sym.robot import RobotSpec
+from cdpr_sym.timing import best_time
 
 COORDINATES = figures.COORDINATES
 
@@ -250,16 +251,6 @@ def _compile_cache_off() -> Iterator[None]:
             os.environ["CDPR_SYM_CACHE"] = old
 
 
-def _best(run: Callable[[], object], repeat: int) -> float:
-    """The shortest wall time of ``repeat`` runs [s]."""
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        run()
-        times.append(time.perf_counter() - start)
-    return min(times)
-
-
 def _random_inputs(spec: RobotSpec, n: int, seed: int = 0) -> dict[str, np.ndarray]:
     """n random states around home: q, qd, f in [fmin, fmax], w_ext."""
     rng = np.random.default_rng(seed)
@@ -302,9 +293,9 @@ def _time_function(
         compiled.batch(*args)
 
     return {
-        "sx_us": 1e6 * _best(sx_loop, repeat) / n_slow,
-        "call_us": 1e6 * _best(compiled_loop, repeat) / n,
-        "batch_us": 1e6 * _best(batch, 3 * repeat) / n,
+        "sx_us": 1e6 * best_time(sx_loop, repeat) / n_slow,
+        "call_us": 1e6 * best_time(compiled_loop, repeat) / n,
+        "batch_us": 1e6 * best_time(batch, 3 * repeat) / n,
         "max_rel_diff": diff,
     }
 
