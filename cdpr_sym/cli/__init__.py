@@ -27,6 +27,7 @@ COMMAND_MODULES = [
     "tension_cmd",
     "workspace_cmd",
     "hinf_cmd",
+    "trajectory_cmd",
     "simulate_cmd",
     "report_cmd",
 ]
