@@ -1,6 +1,7 @@
 """Write reports/derivation_<robot>.md: R, P, a J row, M, C q', G and the RBF partials.
 
-Usage: ``python derivations/report.py --robot ROBOT [--out PATH]``
+Usage: ``python derivations/report.py --robot ROBOT [--out PATH] [--force]``: the Markdown goes
+to stdout unless ``--out`` names a file (an existing one is replaced only with ``--force``).
 
 The report ends with a spot check: the printed Python blocks are run at a test state and
 compared with the CasADi model of cdpr_sym (:class:`cdpr_sym.model.CdprModel`).
@@ -8,6 +9,8 @@ compared with the CasADi model of cdpr_sym (:class:`cdpr_sym.model.CdprModel`).
 
 from __future__ import annotations
 
+import os
+import sys
 from pathlib import Path
 
 import _markdown
@@ -100,10 +103,19 @@ def _rbf_rows(markdown: str, n: int = 2, neurons: int = 2) -> list[str]:
 def main() -> int:
     """Parse the arguments and write the report."""
     parser = _markdown.robot_parser(__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=None, help="output file")
+    parser.add_argument(
+        "--out", type=Path, default=None, help="write the Markdown to this file (default: stdout)"
+    )
+    parser.add_argument("--force", action="store_true", help="replace an existing --out file")
     args = parser.parse_args()
+    out = args.out
+    if out is not None and out.exists() and not args.force:
+        print(f"report.py: error: --out: {out} exists (use --force to replace it)", file=sys.stderr)
+        return 2
+    if out is not None and not out.parent.is_dir():
+        print(f"report.py: error: --out: {out.parent}: no such folder", file=sys.stderr)
+        return 2
     spec = _markdown.load(args.robot)
-    out = args.out or _markdown.ROOT / "reports" / f"derivation_{spec.name}.md"
     header = "\n".join(
         [
             f"# Derivation of the {spec.name} model",
@@ -131,9 +143,16 @@ def main() -> int:
         ]
     )
     text = header + "\n" + body + "\n" + spot_check(spec, body)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(text, encoding="utf-8")
-    print(f"wrote {out}")
+    if out is None:
+        sys.stdout.write(text)
+        return 0
+    tmp = out.with_name(f".{out.name}.tmp-{os.getpid()}")
+    try:
+        tmp.write_text(text, encoding="utf-8")
+        os.replace(tmp, out)
+    finally:
+        tmp.unlink(missing_ok=True)
+    print(f"wrote {out}", file=sys.stderr)
     return 0
 
 

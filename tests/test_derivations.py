@@ -170,6 +170,28 @@ def test_report_script_writes_the_report(tmp_path: Path) -> None:
     errors = {row.split("|")[1].strip(): float(row.split("|")[2]) for row in table if row}
     assert {"R", "P", "J_row", "J_1", "M", "C_qd", "G"} <= set(errors)
     assert max(errors.values()) < 1e-12
+    # an existing file is replaced only with --force
+    again = run_script("report.py", "--robot", "ipanema2", "--out", str(out))
+    assert again.returncode == 2 and "--force" in again.stderr
+    assert (
+        run_script("report.py", "--robot", "ipanema2", "--out", str(out), "--force").returncode == 0
+    )
+
+
+def test_report_script_prints_to_stdout_and_writes_nothing(tmp_path: Path) -> None:
+    before = sorted(p.name for p in (ROOT / "reports").iterdir())
+    proc = subprocess.run(
+        [sys.executable, str(SCRIPTS / "report.py"), "--robot", "ipanema1"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=tmp_path,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout == (ROOT / "reports" / "derivation_ipanema1.md").read_text()
+    assert sorted(p.name for p in (ROOT / "reports").iterdir()) == before
+    assert list(tmp_path.iterdir()) == []
 
 
 @pytest.mark.parametrize("robot", ["ipanema1", "cogiro"])
