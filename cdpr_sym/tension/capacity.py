@@ -1,0 +1,247 @@
+"""Capacity margin: the signed distance of a required wrench to the available wrench set.
+
+The available wrench set of a pose is the zonotope Z = {W f : fmin <= f <= fmax} in R^6
+(paper eqs 11-12). Wrenches are compared after scaling the moments by a length ``ell``,
+w~ = D w with D = diag(1, 1, 1, 1/ell, 1/ell, 1/ell) (so a moment of ell N m counts as 1 N);
+the distance is measured in the ``inf`` norm (default) or the Euclidean ``2`` norm of w~.
+
+The margin is positive inside Z (the distance from w to Z's boundary: every wrench within that
+distance of w can be supplied) and negative outside (minus the distance from w to Z).
+
+Method. Inside, by hyperplane shifting (Gouttefarde and Krut 2010; Guay et al. 2014): write
+Z = c + sum_i [-1, 1] g_i with c = W~ (fmin + fmax) / 2 and g_i = W~_i (fmax_i - fmin_i) / 2.
+Every facet of a zonotope in R^6 is parallel to 5 linearly independent generators; its unit
+normal n is orthogonal to them (the generalised cross product of the 5), and the half-width of Z
+along n is h(n) = sum_i |n . g_i|. Z = {w : |n_k . (w - c)| <= h(n_k) for every such n_k}, and
+the distance (in the norm p) from an inside point w to the facet pair k is
+s_k = (h(n_k) - |n_k . (w - c)|) / |n_k|_q with q the dual norm (1 for inf, 2 for 2); the
+margin is min_k s_k, exact for a point inside a polytope. Outside, min_k s_k is only a lower
+bound of the distance, so the distance is computed exactly: for ``inf`` by the linear programme
+min t s.t. |W~ f - w~| <= t, fmin <= f <= fmax (HiGHS), for ``2`` by bounded least squares
+(scipy's BVLS). A rank-deficient W (a flat Z) has margin <= 0 everywhere.
+
+Cost: C(m, 5) orthogonalisations of 5 vectors per pose (56 at m = 8), vectorised over poses.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+
+import numpy as np
+
+from cdpr_sym.errors import InputError
+
+__all__ = ["NORMS", "CapacityMargin", "capacity_margin", "scaling"]
+
+NORMS = ("inf", "2")
+
+#: A generator whose part orthogonal to the previous ones of its subset is shorter than this
+#: fraction of its length makes the subset dependent: the subset is skipped.
+DEGENERATE_RTOL = 1e-10
+
+#: A margin within this fraction of the wrench scale of 0 is reported as on the boundary
+#: (value 0 is kept; ``inside`` is then True).
+BOUNDARY_RTOL = 1e-12
+
+#: Poses per vectorised block (keeps the work arrays in cache).
+CHUNK = 64
+
+
+@dataclasses.dataclass(frozen=True)
+class CapacityMargin:
+    """Capacity margins of N poses.
+
+    Attributes
+    ----------
+    value : numpy.ndarray
+        (N,) signed distances [N, in the scaled wrench space]: > 0 inside, < 0 outside.
+    inside : numpy.ndarray
+        (N,) bool, value >= 0.
+    norm : str
+        ``inf`` or ``2``.
+    moment_scale : float
+        ell [m]: moments are divided by it before distances are measured.
+    normal : numpy.ndarray
+        (N, 6) unit outward normal (scaled wrench space) of the facet that limits the margin,
+        inside Z; NaN outside. The wrench w + r D^-1 n is on the boundary: pushing in that
+        direction exhausts the margin first (in the 2-norm; in the inf-norm the direction is
+        sign(n)).
+    """
+
+    value: np.ndarray
+    inside: np.ndarray
+    norm: str
+    moment_scale: float
+    normal: np.ndarray
+
+    def describe(self) -> str:
+        """The norm and scaling in words (the ``capacity_norm`` of ``tension --json``)."""
+        return f"{self.norm}-norm of [force (N); moment about c (N m) / {self.moment_scale:g} m]"
+
+
+def scaling(moment_scale: float) -> np.ndarray:
+    """D = diag(1, 1, 1, 1/ell, 1/ell, 1/ell)."""
+    return np.array([1.0, 1.0, 1.0] + [1.0 / moment_scale] * 3)
+
+
+def _subsets(m: int) -> np.ndarray:
+    return np.array(list(itertools.combinations(range(m), 5)), dtype=np.intp)
+
+
+def _normals(gens: np.ndarray) -> np.ndarray:
+    """Unit normals (N, K, 6) orthogonal to each 5-subset of the generators (N, 6, m);
+    NaN where the subset is dependent.
+
+    The 5 columns are orthonormalised by Gram-Schmidt applied twice (CGS2, as accurate as
+    Householder QR), vectorised over poses and subsets; the projector onto their orthogonal
+    complement is then n n^T, and its column j of largest diagonal entry 1 - |Q_j|^2 is
+    e_j - Q Q_j^T, which normalised is n.
+    """
+    n_pose, _, m = gens.shape
+    subsets = _subsets(m)
+    # batch last for contiguous arithmetic: vecs[i, :, b] is vector i of subset-pose b
+    vecs = np.ascontiguousarray(np.transpose(gens[:, :, subsets], (3, 1, 0, 2))).reshape(5, 6, -1)
+    size = np.sqrt((vecs * vecs).sum(axis=1))  # (5, B)
+    ok = np.ones(vecs.shape[2], dtype=bool)
+    q = np.empty_like(vecs)
+    for i in range(5):
+        v = vecs[i]
+        for _ in range(2):
+            for k in range(i):
+                v = v - (q[k] * v).sum(axis=0) * q[k]
+        length = np.sqrt((v * v).sum(axis=0))
+        ok &= length > DEGENERATE_RTOL * size[i]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            q[i] = v / length
+    diag = 1.0 - (q * q).sum(axis=0)  # (6, B)
+    j = np.argmax(diag, axis=0)  # (B,)
+    cols = np.arange(q.shape[2])
+    qj = q[:, j, cols]  # (5, B)
+    normal = -(q * qj[:, None, :]).sum(axis=0)  # (6, B)
+    normal[j, cols] += 1.0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        normal = normal / np.sqrt((normal * normal).sum(axis=0))
+    normal[:, ~ok] = np.nan
+    return normal.reshape(6, n_pose, len(subsets)).transpose(1, 2, 0)
+
+
+def _inside_margin(
+    gens: np.ndarray, offset: np.ndarray, norm: str
+) -> tuple[np.ndarray, np.ndarray]:
+    """min_k s_k (module docstring) and the outward unit normal of the minimising facet, for
+    generators (n, 6, m) and w - c (n, 6)."""
+    normals = _normals(gens)  # (n, K, 6)
+    half = np.abs(np.einsum("nkj,nji->nki", normals, gens)).sum(axis=2)
+    along = np.einsum("nkj,nj->nk", normals, offset)
+    dual = np.abs(normals).sum(axis=2) if norm == "inf" else 1.0
+    with np.errstate(invalid="ignore"):
+        slack = (half - np.abs(along)) / dual
+    slack = np.where(np.isnan(slack), np.inf, slack)
+    k = np.argmin(slack, axis=1)
+    rows = np.arange(len(k))
+    normal = normals[rows, k] * np.where(along[rows, k] < 0, -1.0, 1.0)[:, None]
+    return slack[rows, k], normal
+
+
+def _outside_distance(
+    w_mat: np.ndarray, w: np.ndarray, fmin: np.ndarray, fmax: np.ndarray, norm: str
+) -> float:
+    from scipy.optimize import linprog, lsq_linear
+
+    m = w_mat.shape[1]
+    if norm == "2":
+        fit = lsq_linear(w_mat, w, bounds=(fmin, fmax), method="bvls", tol=1e-14)
+        return float(np.linalg.norm(w_mat @ fit.x - w))
+    # variables [f (m), t]: min t, W f - t <= w, -W f - t <= -w
+    cost = np.zeros(m + 1)
+    cost[-1] = 1.0
+    ones = np.ones((6, 1))
+    a_ub = np.block([[w_mat, -ones], [-w_mat, -ones]])
+    b_ub = np.concatenate([w, -w])
+    bounds = list(zip(fmin, fmax, strict=True)) + [(0, None)]
+    res = linprog(cost, A_ub=a_ub, b_ub=b_ub, bounds=bounds, method="highs")
+    if res.status != 0:  # pragma: no cover - a bounded feasible LP
+        raise RuntimeError(f"capacity margin LP failed: {res.message}")
+    return float(res.x[-1])
+
+
+def capacity_margin(
+    w_mats: np.ndarray,
+    wrenches: np.ndarray,
+    fmin: np.ndarray,
+    fmax: np.ndarray,
+    *,
+    norm: str = "inf",
+    moment_scale: float = 1.0,
+    exact_outside: bool = True,
+) -> CapacityMargin:
+    """Capacity margins of required wrenches (see the module docstring).
+
+    Parameters
+    ----------
+    w_mats : numpy.ndarray
+        (N, 6, m) wrench matrices W (eq 12), or one (6, m).
+    wrenches : numpy.ndarray
+        (N, 6) wrenches the cables must supply (w_c), or one (6,).
+    fmin, fmax : numpy.ndarray
+        (m,) tension limits (eq 11).
+    norm : str
+        ``inf`` (default) or ``2``.
+    moment_scale : float
+        ell [m] > 0, default 1.
+    exact_outside : bool
+        True (default): outside Z the value is minus the exact distance (one LP or bounded
+        least-squares problem per such pose). False: the hyperplane-shifting value min_k s_k
+        there, which is negative and at least minus the distance (fast, for maps).
+
+    Returns
+    -------
+    CapacityMargin
+
+    Examples
+    --------
+    Six cables pulling along +-x, +-y, +-z at the origin with moment arms make a box-shaped
+    force set; a zero wrench at the centre of [0, 10] N has margin 5 N:
+
+    >>> import numpy as np
+    >>> w = np.hstack([np.eye(6), -np.eye(6)])
+    >>> cm = capacity_margin(w, np.zeros(6), np.zeros(12), np.full(12, 5.0))
+    >>> float(cm.value[0]), bool(cm.inside[0])
+    (5.0, True)
+    >>> float(capacity_margin(w, [7.0, 0, 0, 0, 0, 0], np.zeros(12), np.full(12, 5.0)).value[0])
+    -2.0
+    """
+    if norm not in NORMS:
+        raise InputError(f"norm: expected one of {', '.join(NORMS)}, got {norm!r}")
+    if not (math.isfinite(moment_scale) and moment_scale > 0):
+        raise InputError(f"moment_scale: expected a finite number > 0, got {moment_scale!r}")
+    mats = np.asarray(w_mats, dtype=float)
+    if mats.ndim == 2:
+        mats = mats[None]
+    ws = np.atleast_2d(np.asarray(wrenches, dtype=float))
+    if mats.ndim != 3 or mats.shape[1] != 6 or ws.shape != (mats.shape[0], 6):
+        raise InputError(
+            f"expected W of shape (N, 6, m) and wrenches (N, 6), got {mats.shape} and {ws.shape}"
+        )
+    m = mats.shape[2]
+    lo, hi = np.broadcast_to(fmin, (m,)).astype(float), np.broadcast_to(fmax, (m,)).astype(float)
+    d = scaling(moment_scale)
+    mats = d[None, :, None] * mats
+    ws = ws * d
+    centre = mats @ ((lo + hi) / 2)
+    gens = mats * ((hi - lo) / 2)[None, None, :]
+    value = np.empty(mats.shape[0])
+    normal = np.empty((mats.shape[0], 6))
+    for start in range(0, mats.shape[0], CHUNK):
+        part = slice(start, start + CHUNK)
+        value[part], normal[part] = _inside_margin(gens[part], ws[part] - centre[part], norm)
+    scale = np.abs(gens).sum(axis=2).max(axis=1) + np.abs(ws).max(axis=1)
+    value = np.where(np.abs(value) <= BOUNDARY_RTOL * scale, 0.0, value)
+    outside = np.flatnonzero(~(value >= 0))  # outside (or no facet at all)
+    for k in outside if exact_outside else outside[np.isinf(value[outside])]:
+        value[k] = -_outside_distance(mats[k], ws[k], lo, hi, norm)
+    inside = value >= 0
+    normal[~inside] = np.nan
+    return CapacityMargin(value, inside, norm, moment_scale, normal)
