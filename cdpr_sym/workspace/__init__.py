@@ -1,0 +1,16 @@
+"""Workspaces a designer uses: pose criteria (wrench-feasible, wrench-closure, interference-free,
+capacity margin), total-orientation sets, boundaries found by bisection, volume and meshes.
+
+* :mod:`~cdpr_sym.workspace.criteria`: :class:`PoseTest`, the chosen conditions at poses.
+* :mod:`~cdpr_sym.workspace.orientation`: orientation sets and the total-orientation test.
+* :mod:`~cdpr_sym.workspace.boundary`: intervals along grid lines, volume with its error.
+* :mod:`~cdpr_sym.workspace.mesh`: the boundary as a closed triangle mesh, STL and PLY.
+
+The grid workspace of one criterion at one orientation is :mod:`cdpr_sym.tension.workspace`.
+"""
+
+from __future__ import annotations
+
+from cdpr_sym.workspace.criteria import CRITERIA, PoseTest
+
+__all__ = ["CRITERIA", "PoseTest"]
