@@ -1,0 +1,145 @@
+"""Tuning rules of the controllers, stated and derived so that comparisons are fair.
+
+Every loop j of the closed loop sees, with an exact model, the double integrator
+e_j'' = q_m,j'' - q_j'' = -v_j + q_m,j'' where v is the commanded acceleration. The rules:
+
+**The RNAC's linear part** (eqs 51-52, 59): u = q_m'' + k1 e + k2 e' + (1/kappa)(p21 e + p22 e')
+(B_m^T P e with B_m = [0, 1]^T), so k_p = k1 + p21/kappa and k_d = k2 + p22/kappa.
+
+**The RNAC linearised at e = 0** (:func:`rnac_equivalent_pid`). With the network's weights w
+near 0 and inputs e near 0, Phi(e) ~ Phi0 = Phi(0), f^ = w^T Phi0 and the weight law (56) gives
+f^' = Phi0^T w' = -eta1 |Phi0|^2 (p21 e + p22 e'). Integrating, -f^ = eta1 |Phi0|^2 (p21 int e
++ p22 e) (from w = 0), so the RNAC acts as the PID
+
+    k_p' = k1 + p21/kappa + eta1 |Phi0|^2 p22,   k_d' = k2 + p22/kappa,   k_i = eta1 |Phi0|^2 p21.
+
+The centre and width laws (57, 58) are proportional to w, hence of second order at w = 0.
+With the paper's design (k1 0.6, k2 1.6, kappa 0.1, eta1 20, 7 neurons on [-1, 1] with inverse
+widths 3) |Phi0|^2 = 1 + 2 e^-4 + 2 e^-16 = 1.0366 and P = [[1.2619, 0.2619], [0.2619, 0.2619]]:
+k_p' 8.65, k_d' 4.22, k_i 5.43 s^-3. ``pid`` uses exactly these gains (rule "rnac"): the same
+closed-loop poles as the linearised RNAC, roots of s^3 + k_d' s^2 + k_p' s + k_i.
+
+**Equal bandwidth** (:func:`bandwidth_gains`, preset ``tuned``): every controller's linear
+feedback places the error poles at -omega: PD-type laws (pd, ctc) a double pole,
+s^2 + 2 omega s + omega^2 (k_p = omega^2, k_d = 2 omega, critically damped); PID-type laws
+(pid, pid-ff) a triple pole, s^3 + 3 omega s^2 + 3 omega^2 s + omega^3; the RNAC's k1, k2 are
+solved (:func:`rnac_gains_for_bandwidth`) so that its linear part equals the PD's, k1 + p21/kappa
+= omega^2 and k2 + p22/kappa = 2 omega, with P of eq (60) for those k1, k2.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from cdpr_sym.control.rnac import RBF_INPUTS, RNACGains
+from cdpr_sym.errors import InputError, NoSolution
+
+__all__ = [
+    "PidGains",
+    "phi0_norm2",
+    "rnac_equivalent_pid",
+    "bandwidth_gains",
+    "rnac_gains_for_bandwidth",
+    "closed_loop_poles",
+]
+
+
+@dataclasses.dataclass(frozen=True)
+class PidGains:
+    """Per-loop gains of u = q_m'' + k_p e + k_d e' + k_i int e (k_i = 0: a PD)."""
+
+    kp: float
+    kd: float
+    ki: float = 0.0
+
+    def poles(self) -> np.ndarray:
+        """Closed-loop poles on the double integrator (sorted by real part)."""
+        return closed_loop_poles(self)
+
+
+def closed_loop_poles(gains: PidGains) -> np.ndarray:
+    """Roots of s^3 + k_d s^2 + k_p s + k_i (or s^2 + k_d s + k_p when k_i = 0)."""
+    coeffs = [1.0, gains.kd, gains.kp, gains.ki] if gains.ki else [1.0, gains.kd, gains.kp]
+    roots = np.roots(coeffs)
+    return roots[np.lexsort((roots.imag, roots.real))]
+
+
+def phi0_norm2(gains: RNACGains, centre_offset: np.ndarray | None = None) -> float:
+    """|Phi(0)|^2 of one loop's initial network (the RNAC's centres and inverse widths).
+
+    With inputs [e, e'] the network's input at e = 0 is 0; with inputs [q, q'] pass the loop's
+    ``centre_offset`` row to evaluate at the offset (the network then sees the home pose).
+    """
+    nl = gains.neurons
+    grid = np.linspace(-gains.centre_span, gains.centre_span, nl)
+    spacing = 2.0 * gains.centre_span / max(nl - 1, 1)
+    offset = np.zeros(RBF_INPUTS) if centre_offset is None else np.asarray(centre_offset)
+    x = offset  # the input at e = 0 sits on the offset of the centres
+    centres = grid[:, None] + offset[None, :]
+    net = np.sum((x[None, :] - centres) ** 2, axis=1) / spacing**2
+    return float(np.sum(np.exp(-net) ** 2))
+
+
+def rnac_equivalent_pid(gains: RNACGains, P: np.ndarray) -> PidGains:
+    """The PID equal to the RNAC linearised at e = 0, w = 0 (module docstring)."""
+    P = np.asarray(P, dtype=float)
+    g = gains.eta1 * phi0_norm2(gains)
+    return PidGains(
+        kp=float(gains.k1 + P[1, 0] / gains.kappa + g * P[1, 1]),
+        kd=float(gains.k2 + P[1, 1] / gains.kappa),
+        ki=float(g * P[1, 0]),
+    )
+
+
+def bandwidth_gains(omega: float, integral: bool) -> PidGains:
+    """Gains placing all error poles at -omega [rad/s]: a double pole (PD) or, with
+    ``integral``, a triple pole (PID)."""
+    if not (math.isfinite(omega) and omega > 0):
+        raise InputError(f"omega: expected a finite number > 0, got {omega!r}")
+    if integral:
+        return PidGains(3 * omega**2, 3 * omega, omega**3)
+    return PidGains(omega**2, 2 * omega)
+
+
+def rnac_gains_for_bandwidth(omega: float, base: RNACGains | None = None) -> RNACGains:
+    """RNAC gains whose linear part is the equal-bandwidth PD: k1 + p21/kappa = omega^2 and
+    k2 + p22/kappa = 2 omega, with P the stabilising solution of eq (60) for (k1, k2)
+    (kappa, rho^2, Q and the learning rates from ``base``).
+
+    Solved by Newton's method on (k1, k2) with finite-difference Jacobians, to a relative
+    residual of 1e-10; :class:`~cdpr_sym.errors.NoSolution` when eq (60) has no stabilising
+    solution along the way or the iteration does not converge.
+    """
+    from cdpr_sym.robust import check_design
+
+    base = base or RNACGains()
+    target = np.array([omega**2, 2 * omega])
+
+    def linear(k: np.ndarray) -> np.ndarray:
+        design = check_design(k[0], k[1], base.kappa, base.rho2, base.Q, lmi=False, rho_min=False)
+        if design.P is None:
+            raise NoSolution(
+                f"equal-bandwidth RNAC: eq (60) has no stabilising solution at k1 = {k[0]:.6g},"
+                f" k2 = {k[1]:.6g} (kappa {base.kappa:g}, rho^2 {base.rho2:g})"
+            )
+        P = design.P
+        return np.array([k[0] + P[1, 0] / base.kappa, k[1] + P[1, 1] / base.kappa])
+
+    k = target.copy()  # start from the gains without the robust term
+    for _ in range(50):
+        r = linear(k) - target
+        if np.max(np.abs(r) / target) <= 1e-10:
+            return dataclasses.replace(base, k1=float(k[0]), k2=float(k[1]))
+        jac = np.empty((2, 2))
+        for c in range(2):
+            h = 1e-7 * max(1.0, abs(k[c]))
+            kk = k.copy()
+            kk[c] += h
+            jac[:, c] = (linear(kk) - target - r) / h
+        step = np.linalg.solve(jac, -r)
+        k = k + step
+        k = np.maximum(k, 1e-9)  # keep A_m's gains positive
+    raise NoSolution(f"equal-bandwidth RNAC: Newton did not converge for omega = {omega:g}")
