@@ -223,3 +223,15 @@ def test_settings_presets() -> None:
     assert quick.duration("step-x", 20.0) == 5.0 and quick.duration("track-xy", 20.0) == 10.0
     assert full.mismatch == quick.mismatch == 0.2
     assert len(full.scenarios) == 7 and len(full.controllers) == 4
+
+
+def test_alt_text_is_cut_between_words() -> None:
+    from cdpr_sym.report.writers import ALT_LENGTH, _md_alt
+
+    caption = "Tracking [x-y] of the platform " + " ".join(f"word{k}" for k in range(60))
+    alt = _md_alt(caption)
+    assert len(alt) <= ALT_LENGTH and alt.endswith("...")
+    body = alt[:-3]
+    assert caption.replace("[", "").replace("]", "").startswith(body)
+    assert caption.replace("[", "").replace("]", "")[len(body)] == " "  # a whole word ends there
+    assert _md_alt("short [caption]\n here") == "short caption here"

@@ -63,8 +63,18 @@ def _md_blocks(blocks: list[Any], out: list[str]) -> None:
             raise TypeError(f"unknown block {type(block).__name__}")
 
 
+#: Longest alt text of a Markdown image; longer captions are cut at a word boundary with "...".
+ALT_LENGTH = 120
+
+
 def _md_alt(text: str) -> str:
-    return re.sub(r"[\[\]]", "", " ".join(text.split()))[:120]
+    """The caption as a one-line alt text without brackets, cut between words (never inside
+    one) to at most :data:`ALT_LENGTH` characters."""
+    clean = re.sub(r"[\[\]]", "", " ".join(text.split()))
+    if len(clean) <= ALT_LENGTH:
+        return clean
+    cut = clean[: ALT_LENGTH - 3].rsplit(" ", 1)[0].rstrip(" ,;:.")
+    return cut + "..."
 
 
 def _status_md(section: Section) -> str:
