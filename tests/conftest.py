@@ -58,3 +58,27 @@ def random_states(
 def builtin_model(request: pytest.FixtureRequest) -> CdprModel:
     """Each built-in robot's model."""
     return model_of(request.param)
+
+
+# --- measured figures printed after the run (not interleaved with the progress line) ----------
+
+_SUMMARY_KEY = pytest.StashKey[list]()
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    config.stash[_SUMMARY_KEY] = []
+
+
+@pytest.fixture
+def summary_line(request: pytest.FixtureRequest):  # noqa: ANN201
+    """Record a line of measured figures; pytest prints them in its terminal summary."""
+    lines = request.config.stash[_SUMMARY_KEY]
+    return lines.append
+
+
+def pytest_terminal_summary(terminalreporter, exitstatus, config) -> None:  # noqa: ANN001
+    lines = config.stash.get(_SUMMARY_KEY, [])
+    if lines:
+        terminalreporter.section("measured figures")
+        for line in lines:
+            terminalreporter.write_line(line)

@@ -59,7 +59,7 @@ def lp_margin(w_mat: np.ndarray, w_c: np.ndarray, lo: np.ndarray, hi: np.ndarray
 
 
 @pytest.mark.parametrize("name", builtin_names())
-def test_fast_matches_reference_on_10000_states(name: str, capsys: pytest.CaptureFixture) -> None:
+def test_fast_matches_reference_on_10000_states(name: str, summary_line) -> None:  # noqa: ANN001
     spec = load_robot(name)
     q, qd, qdd, w_ext = sample_states(spec, N_POSES, seed=2024)
     fast = TensionSolver(spec, method="fast")
@@ -92,12 +92,11 @@ def test_fast_matches_reference_on_10000_states(name: str, capsys: pytest.Captur
     feasible = int(np.sum(rf.status == OPTIMAL))
     infeasible = int(np.sum(rf.status == INFEASIBLE))
     assert feasible >= 1000 and infeasible >= 1000, (feasible, infeasible)
-    with capsys.disabled():
-        print(
-            f"\n[agreement] {name}: {N_POSES} states, fast feasible {feasible}, infeasible "
-            f"{infeasible}; verdicts differ {disagree.size} (all LP-ambiguous: {ambiguous}); "
-            f"max |f_fast - f_ref| = {err:.2e} N = {err / fmax:.1e} fmax"
-        )
+    summary_line(
+        f"[agreement] {name}: {N_POSES} states, fast feasible {feasible}, infeasible "
+        f"{infeasible}; verdicts differ {disagree.size} (all LP-ambiguous: {ambiguous}); "
+        f"max |f_fast - f_ref| = {err:.2e} N = {err / fmax:.1e} fmax"
+    )
 
 
 @pytest.mark.parametrize("name", builtin_names())
