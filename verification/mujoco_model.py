@@ -1,14 +1,9 @@
-"""The whole robot as a MuJoCo model (MJCF built from the RobotSpec).
+"""The whole robot as a MuJoCo model: MuJoCo's tendon lengths, Jacobians and accelerations.
 
-Layout of the model:
-
-- ``<worldbody>`` holds one site per anchor a_i (``anchor1`` ...) and the ``platform`` body;
-- the platform body has a free joint, an ``<inertial>`` with the robot's mass, ``pos`` = CoM
-  (platform frame) and ``fullinertia`` = the inertia about the CoM in platform axes, and one
-  site per attachment b_i (``attachment1`` ...) in the platform frame;
-- one spatial tendon per cable (``cable1`` ...) from its anchor site to its attachment site;
-- one ``<general>`` actuator per cable on that tendon, gear 1, no control limits;
-- gravity is the robot's, contacts are disabled (there are no geoms anyway).
+The MJCF is the one ``cdpr-sym export --format mjcf`` writes (:func:`cdpr_sym.interop.mjcf.mjcf`,
+re-exported here as :func:`mjcf`; its docstring describes the layout): one implementation for
+the exporter and for the checks. The tension actuators are limited to the negated tension
+limits [-fmax, -fmin]; the checks draw tensions inside [fmin, fmax], so no control is clamped.
 
 Conventions of the free joint (checked numerically in the tests): qpos = [c; quaternion
 (w, x, y, z)], qvel = [c' (world frame); omega_body = R^T omega_world]. Hence, with
@@ -31,6 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from cdpr_sym.interop.mjcf import mjcf
 from verification import frames
 
 try:
@@ -44,61 +40,6 @@ INSTALL = "pip install mujoco"
 def available() -> bool:
     """Whether MuJoCo can be imported."""
     return mujoco is not None
-
-
-def _num(values: object) -> str:
-    return " ".join(repr(float(v)) for v in np.ravel(values))
-
-
-def mjcf(spec: object) -> str:
-    """The MJCF (XML text) of a robot (a ``RobotSpec``)."""
-    inertia = np.asarray(spec.inertia, dtype=float)  # type: ignore[attr-defined]
-    full = [
-        inertia[0, 0],
-        inertia[1, 1],
-        inertia[2, 2],
-        inertia[0, 1],
-        inertia[0, 2],
-        inertia[1, 2],
-    ]
-    anchors = spec.anchors  # type: ignore[attr-defined]
-    attachments = spec.attachments  # type: ignore[attr-defined]
-    lines = [
-        f'<mujoco model="{spec.name}">',  # type: ignore[attr-defined]
-        '  <compiler angle="radian"/>',
-        f'  <option gravity="{_num(spec.gravity)}">',  # type: ignore[attr-defined]
-        '    <flag contact="disable"/>',
-        "  </option>",
-        "  <worldbody>",
-    ]
-    lines += [
-        f'    <site name="anchor{i}" pos="{_num(a)}"/>' for i, a in enumerate(anchors, start=1)
-    ]
-    lines += [
-        '    <body name="platform" pos="0 0 0">',
-        '      <freejoint name="platform"/>',
-        f'      <inertial pos="{_num(spec.com)}" mass="{float(spec.mass)!r}"'  # type: ignore[attr-defined]
-        f' fullinertia="{_num(full)}"/>',
-    ]
-    lines += [
-        f'      <site name="attachment{i}" pos="{_num(b)}"/>'
-        for i, b in enumerate(attachments, start=1)
-    ]
-    lines += ["    </body>", "  </worldbody>", "  <tendon>"]
-    for i in range(1, len(anchors) + 1):
-        lines += [
-            f'    <spatial name="cable{i}">',
-            f'      <site site="anchor{i}"/>',
-            f'      <site site="attachment{i}"/>',
-            "    </spatial>",
-        ]
-    lines += ["  </tendon>", "  <actuator>"]
-    lines += [
-        f'    <general name="cable{i}" tendon="cable{i}" gear="1" ctrllimited="false"/>'
-        for i in range(1, len(anchors) + 1)
-    ]
-    lines += ["  </actuator>", "</mujoco>"]
-    return "\n".join(lines) + "\n"
 
 
 class MujocoReference:

@@ -29,6 +29,8 @@ COMMAND_MODULES = [
     "hinf_cmd",
     "trajectory_cmd",
     "simulate_cmd",
+    "import_cmd",
+    "export_cmd",
     "report_cmd",
 ]
 

@@ -1,0 +1,79 @@
+"""``cdpr-sym export ROBOT --format mjcf|caspr|wcrfx --out PATH``: the robot for other tools."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from cdpr_sym.cli.common import add_json_argument, add_robot_argument, print_json
+
+FORMATS = ("mjcf", "caspr", "wcrfx")
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``export`` subcommand."""
+    p = sub.add_parser(
+        "export",
+        help="write the robot as MuJoCo MJCF, CASPR bodies + cables XML, or a WireX .wcrfx",
+        description=(
+            "Write the robot for another tool. mjcf: a MuJoCo model (free platform body at the "
+            "home pose, anchor and attachment sites, one spatial tendon and one tension "
+            "actuator per cable with ctrl = -f in [-fmax, -fmin]: MuJoCo's tendon actuators "
+            "push for ctrl > 0, a cable pulls). caspr: PATH_bodies.xml and PATH_cables.xml "
+            "(PATH a stem, or a folder: FOLDER/NAME_bodies.xml). wcrfx: a WireX robot file. "
+            "Files are written to a temporary name and renamed; existing files are replaced "
+            "only with --force."
+        ),
+    )
+    add_robot_argument(p)
+    p.add_argument("--format", required=True, choices=FORMATS, help="output format")
+    p.add_argument("--out", required=True, metavar="PATH", help="output file (caspr: stem/folder)")
+    p.add_argument("--force", action="store_true", help="replace existing output files")
+    add_json_argument(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Export the robot and report the files written."""
+    from cdpr_sym.errors import InputError
+    from cdpr_sym.interop import caspr, mjcf, wcrfx
+    from cdpr_sym.interop.outputs import write_files
+    from cdpr_sym.robot import load_robot
+
+    spec = load_robot(args.robot)
+    out = Path(args.out)
+    if args.format == "mjcf":
+        files = {out: mjcf.mjcf(spec)}
+    elif args.format == "caspr":
+        bodies, cables = caspr.write(spec)
+        bpath, cpath = caspr.file_names(out)
+        files = {bpath: bodies, cpath: cables}
+    else:
+        files = {out: wcrfx.write(spec)}
+    for path in files:
+        if path.exists() and not args.force:
+            raise InputError(f"--out: {path} exists (use --force to replace it)")
+    written = write_files(files, force=args.force)
+    notes = []
+    if spec.winch is not None and args.format != "mjcf":
+        notes.append(
+            f"[winch] (drum inertia, damping, radius) has no place in {args.format}; not exported"
+        )
+    if spec.winch is not None and args.format == "mjcf":
+        notes.append("[winch] (drum dynamics, paper eqs 28-29) is not modelled in the MJCF")
+    for note in notes:
+        print(f"cdpr-sym export: note: {note}", file=sys.stderr)
+    if args.json:
+        print_json(
+            {
+                "robot": spec.name,
+                "status": "ok",
+                "format": args.format,
+                "files": [str(p) for p in written],
+                "not_exported": notes,
+            }
+        )
+        return 0
+    print(f"{spec.name}: wrote {', '.join(str(p) for p in written)} ({args.format})")
+    return 0

@@ -1,0 +1,123 @@
+"""Write a robot definition (DESIGN.md's TOML) from plain values, with its source recorded.
+
+The importers describe a robot as a :class:`RobotData` (plain numbers from the foreign file),
+write it as TOML text with :func:`to_toml` and build the :class:`~cdpr_sym.robot.RobotSpec`
+through :func:`cdpr_sym.robot.parse_robot` on that text, so that an imported robot passes the
+same validation as a hand-written one. Numbers are written with ``repr`` (the shortest text
+that reads back to the same double), so writing and reading loses nothing.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+
+import numpy as np
+
+from cdpr_sym.errors import InputError
+from cdpr_sym.robot import NAME_PATTERN, RobotSpec, parse_robot
+
+DEFAULT_GRAVITY = (0.0, 0.0, -9.81)
+
+
+@dataclasses.dataclass
+class RobotData:
+    """A robot as plain values, before validation (see DESIGN.md for each field's meaning).
+
+    ``fmin`` and ``fmax`` are per cable; the TOML gets their extremes as ``[limits]`` and a
+    per-cable override where a cable differs. ``comments`` become ``#`` lines at the top.
+    """
+
+    name: str
+    description: str
+    gravity: np.ndarray
+    mass: float
+    com: np.ndarray
+    inertia: np.ndarray
+    home: np.ndarray
+    anchors: np.ndarray
+    attachments: np.ndarray
+    fmin: np.ndarray
+    fmax: np.ndarray
+    winch: dict[str, float] | None = None
+    comments: list[str] = dataclasses.field(default_factory=list)
+
+
+def _num(value: float) -> str:
+    return repr(float(value))
+
+
+def _vec(values: np.ndarray) -> str:
+    return "[" + ", ".join(_num(v) for v in np.ravel(values)) + "]"
+
+
+def _str(text: str) -> str:
+    escaped = text.replace("\\", "\\\\").replace('"', '\\"')
+    escaped = "".join(c if c.isprintable() else f"\\u{ord(c):04x}" for c in escaped)
+    return f'"{escaped}"'
+
+
+def to_toml(robot: RobotData) -> str:
+    """The TOML text of ``robot`` (comments first, then the tables of DESIGN.md)."""
+    lines = [f"# {c}".rstrip() for text in robot.comments for c in text.splitlines() or [""]]
+    lines += [
+        f"name = {_str(robot.name)}",
+        f"description = {_str(robot.description)}",
+        f"gravity = {_vec(robot.gravity)}",
+        "",
+        "[platform]",
+        f"mass = {_num(robot.mass)}",
+        f"com = {_vec(robot.com)}",
+        "inertia = [" + ", ".join(_vec(row) for row in np.asarray(robot.inertia)) + "]",
+        f"home = {_vec(robot.home)}",
+        "",
+    ]
+    fmin, fmax = np.asarray(robot.fmin, float), np.asarray(robot.fmax, float)
+    lo, hi = float(fmin.min()), float(fmax.max())
+    lines += ["[limits]", f"fmin = {_num(lo)}", f"fmax = {_num(hi)}", ""]
+    if robot.winch is not None:
+        lines += ["[winch]"] + [f"{k} = {_num(v)}" for k, v in robot.winch.items()] + [""]
+    for a, b, f0, f1 in zip(robot.anchors, robot.attachments, fmin, fmax, strict=True):
+        lines += ["[[cables]]", f"anchor = {_vec(a)}", f"attachment = {_vec(b)}"]
+        if f0 != lo:
+            lines.append(f"fmin = {_num(f0)}")
+        if f1 != hi:
+            lines.append(f"fmax = {_num(f1)}")
+    return "\n".join(lines) + "\n"
+
+
+def robot_name(text: str, fallback: str = "imported") -> str:
+    """A valid robot name (``[a-z][a-z0-9_]*``) made from free text such as a file name."""
+    name = re.sub(r"[^a-z0-9]+", "_", text.lower()).strip("_")
+    if not name:
+        return fallback
+    if not name[0].isalpha():
+        name = f"r_{name}"
+    return name if NAME_PATTERN.match(name) else fallback
+
+
+_MARK = "<imported robot>"
+
+
+def build(robot: RobotData, where: dict[str, str], origin: str) -> tuple[str, RobotSpec]:
+    """The TOML text of ``robot`` and the RobotSpec it parses to (all validation applied).
+
+    Parameters
+    ----------
+    robot : RobotData
+        The imported values.
+    where : dict
+        TOML key path (``platform.inertia``, ``cables[3]``) -> ``"file: element path"``, so that
+        a validation error names the XML element the value came from.
+    origin : str
+        What to name when no element is known (the file names).
+    """
+    text = to_toml(robot)
+    try:
+        spec = parse_robot(text, source=_MARK)
+    except InputError as exc:
+        rest = str(exc).removeprefix(f"{_MARK}: ")
+        key, _, detail = rest.partition(": ")
+        place = where.get(key) or where.get(key.split(".")[0]) or where.get(key.split("[")[0])
+        raise InputError(f"{place or origin}: {detail} (as the TOML key {key})") from None
+    return text, spec
