@@ -7,6 +7,7 @@ from __future__ import annotations
 from importlib import resources
 from pathlib import Path
 
+import interop_samples as S
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -16,7 +17,6 @@ from cdpr_sym.interop import caspr
 from cdpr_sym.interop.importer import import_robot
 from cdpr_sym.model import CdprModel
 from cdpr_sym.robot import builtin_names, load_robot, parse_robot
-from tests import interop_samples as S
 from verification import frames
 
 etree = pytest.importorskip("lxml.etree")
@@ -210,6 +210,33 @@ def test_rotated_model_lengths_jacobian_and_mass_matrix_match_caspr(rotated) -> 
 
             rate = (caspr_lengths(moved(h)) - caspr_lengths(moved(-h))) / (2 * h)
             assert np.abs(jac @ np.concatenate([v, w]) - rate).max() < 1e-7
+        # CASPR's own L = d lengths / d q_CASPR (by differences) = J blkdiag(I, R S), S the
+        # body-frame rate matrix of SphericalEulerXYZ.RelVelocityMatrix
+        _, b, g = q_caspr[3:]
+        s_body = np.array(
+            [
+                [np.cos(b) * np.cos(g), np.sin(g), 0],
+                [-np.cos(b) * np.sin(g), np.cos(g), 0],
+                [np.sin(b), 0, 1],
+            ]
+        )
+        rot_c = Rotation.from_euler("XYZ", q_caspr[3:]).as_matrix()
+        l_fd = np.column_stack(
+            [
+                (caspr_lengths(q_caspr + 1e-6 * e) - caspr_lengths(q_caspr - 1e-6 * e)) / 2e-6
+                for e in np.eye(6)
+            ]
+        )
+        t_map = np.eye(6)
+        t_map[3:, 3:] = rot_c @ s_body
+        assert np.abs(jac @ t_map - l_fd).max() < 1e-7
+        # G: gravity [0, 0, -9.81] (CASPR's) on the CoM, G = -H^T [m g; (R r_G) x m g]
+        weight = S.ROTATED_MASS * np.array([0.0, 0.0, -9.81])
+        arm = frames.rotation(ours) @ np.array(S.ROTATED_COM)
+        h_g = np.eye(6)
+        h_g[3:, 3:] = frames.euler_rate_matrix(ours)
+        g_expected = -h_g.T @ np.concatenate([weight, np.cross(arm, weight)])
+        assert np.abs(model.gravity(ours) - g_expected).max() < 1e-12 * np.abs(weight).max()
         # M = H^T M_t H with the Newton-Euler mass matrix about c (twist coordinates)
         rot = frames.rotation(ours)
         r = rot @ np.array(S.ROTATED_COM)

@@ -5,10 +5,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import interop_samples as S
 import pytest
 
 from cdpr_sym.cli import main
-from tests import interop_samples as S
 
 B, C = S.ROTATED_BODIES, S.ROTATED_CABLES
 LINK = "bodies_system/links/link_rigid"

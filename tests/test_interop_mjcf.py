@@ -8,10 +8,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import model_of
 
 from cdpr_sym.cli import main
 from cdpr_sym.robot import builtin_names, load_robot
-from tests.conftest import model_of
 from verification import frames
 
 mujoco = pytest.importorskip("mujoco")

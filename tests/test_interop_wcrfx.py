@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import interop_samples as S
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -12,7 +13,6 @@ from cdpr_sym.cli import main
 from cdpr_sym.interop import wcrfx
 from cdpr_sym.interop.importer import import_robot
 from cdpr_sym.robot import builtin_names, load_robot
-from tests import interop_samples as S
 
 
 def write(tmp: Path, name: str, text: str) -> Path:

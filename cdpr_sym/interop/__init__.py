@@ -5,7 +5,9 @@
 - :mod:`cdpr_sym.interop.mjcf` writes the MuJoCo model (also the verification's model);
 - :mod:`cdpr_sym.interop.toml_writer` writes a robot TOML with its source recorded;
 - :mod:`cdpr_sym.interop.rotations` converts orientations between the tools' conventions;
-- :mod:`cdpr_sym.interop.xmltree` walks XML with element paths for the error messages.
+- :mod:`cdpr_sym.interop.xmltree` walks XML with element paths for the error messages;
+- :mod:`cdpr_sym.interop.importer` finds the format of the files given and imports them;
+- :mod:`cdpr_sym.interop.outputs` writes output files atomically.
 
 Every importer builds the robot through :func:`cdpr_sym.robot.parse_robot` on the TOML text it
 writes, so an imported robot passes exactly the validation of a hand-written file. Whatever a
@@ -15,4 +17,13 @@ joints) is refused with an :class:`cdpr_sym.errors.InputError` naming the XML el
 
 from __future__ import annotations
 
-__all__ = ["caspr", "mjcf", "rotations", "toml_writer", "wcrfx", "xmltree"]
+__all__ = [
+    "caspr",
+    "importer",
+    "mjcf",
+    "outputs",
+    "rotations",
+    "toml_writer",
+    "wcrfx",
+    "xmltree",
+]
