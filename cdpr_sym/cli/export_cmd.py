@@ -54,7 +54,10 @@ def run(args: argparse.Namespace) -> int:
     for path in files:
         if path.exists() and not args.force:
             raise InputError(f"--out: {path} exists (use --force to replace it)")
-    written = write_files(files, force=args.force)
+    try:
+        written = write_files(files, force=args.force)
+    except InputError as exc:  # the library names its parameter; the user typed --out
+        raise InputError(str(exc).replace("out: ", "--out: ", 1)) from None
     notes = []
     if spec.winch is not None and args.format != "mjcf":
         notes.append(

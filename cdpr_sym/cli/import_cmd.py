@@ -59,7 +59,10 @@ def run(args: argparse.Namespace) -> int:
             if text.startswith(param):
                 raise InputError(flag + text[len(param) :]) from None
         raise
-    write_files({out: result.text}, force=args.force)
+    try:
+        write_files({out: result.text}, force=args.force)
+    except InputError as exc:  # the library names its parameter; the user typed --out
+        raise InputError(str(exc).replace("out: ", "--out: ", 1)) from None
     spec = result.spec
     if args.json:
         print_json(

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -35,6 +36,9 @@ from cdpr_sym.errors import InputError
 from cdpr_sym.interop import rotations
 from cdpr_sym.interop.toml_writer import RobotData, robot_name
 from cdpr_sym.interop.xmltree import Node, Source, number_text, parse, vector_text
+
+if TYPE_CHECKING:
+    from cdpr_sym.robot import RobotSpec
 
 GRAVITY_CONSTANT = 9.81  # CASPR's SystemModel.GRAVITY_CONSTANT
 CASPR_GRAVITY = np.array([0.0, 0.0, -GRAVITY_CONSTANT])
@@ -285,17 +289,17 @@ def _read_cables(
 # writing
 
 
-def check_exportable(spec: object) -> None:
+def check_exportable(spec: RobotSpec) -> None:
     """Raise an InputError if the robot has something CASPR's files cannot hold."""
-    gravity = np.asarray(spec.gravity, dtype=float)  # type: ignore[attr-defined]
+    gravity = np.asarray(spec.gravity, dtype=float)
     if not np.array_equal(gravity, CASPR_GRAVITY):
         raise InputError(
-            f"{spec.source}: gravity: CASPR's gravity is fixed at [0, 0, -9.81] m/s^2 "  # type: ignore[attr-defined]
+            f"{spec.source}: gravity: CASPR's gravity is fixed at [0, 0, -9.81] m/s^2 "
             f"(SystemModel.GRAVITY_CONSTANT); this robot has {gravity.tolist()}"
         )
 
 
-def write(spec: object) -> tuple[str, str]:
+def write(spec: RobotSpec) -> tuple[str, str]:
     """The CASPR bodies and cables XML text of a robot.
 
     The joint is ``SPATIAL_EULER_XYZ`` with ``q_initial`` = the home pose converted through R,
@@ -308,18 +312,18 @@ def write(spec: object) -> tuple[str, str]:
         (bodies XML, cables XML).
     """
     check_exportable(spec)
-    home = np.asarray(spec.home, dtype=float)  # type: ignore[attr-defined]
+    home = np.asarray(spec.home, dtype=float)
     q0 = np.concatenate([home[0:3], rotations.angles_caspr(rotations.matrix_ours(home[3:6]))])
     system = ET.Element("bodies_system")
     links = ET.SubElement(system, "links")
-    link = ET.SubElement(links, "link_rigid", num="1", name=spec.description or spec.name)  # type: ignore[attr-defined]
+    link = ET.SubElement(links, "link_rigid", num="1", name=spec.description or spec.name)
     ET.SubElement(link, "joint", type="SPATIAL_EULER_XYZ", q_initial=vector_text(q0))
     phys = ET.SubElement(link, "physical")
-    ET.SubElement(phys, "mass").text = number_text(spec.mass)  # type: ignore[attr-defined]
-    ET.SubElement(phys, "com_location").text = vector_text(spec.com)  # type: ignore[attr-defined]
+    ET.SubElement(phys, "mass").text = number_text(spec.mass)
+    ET.SubElement(phys, "com_location").text = vector_text(spec.com)
     ET.SubElement(phys, "end_location").text = vector_text(np.zeros(3))
     inertia = ET.SubElement(phys, "inertia", ref="com")
-    mat = np.asarray(spec.inertia, dtype=float)  # type: ignore[attr-defined]
+    mat = np.asarray(spec.inertia, dtype=float)
     for key, (r, c) in {
         "Ixx": (0, 0),
         "Iyy": (1, 1),
@@ -335,7 +339,7 @@ def write(spec: object) -> tuple[str, str]:
 
     cables = ET.Element("cables", default_cable_set="original")
     cset = ET.SubElement(cables, "cable_set", id="original")
-    rows = zip(spec.anchors, spec.attachments, spec.fmin, spec.fmax, strict=True)  # type: ignore[attr-defined]
+    rows = zip(spec.anchors, spec.attachments, spec.fmin, spec.fmax, strict=True)
     for i, (a, b, lo, hi) in enumerate(rows, start=1):
         cable = ET.SubElement(cset, "cable_ideal", name=f"cable {i}", attachment_reference="joint")
         props = ET.SubElement(cable, "properties")
@@ -349,10 +353,10 @@ def write(spec: object) -> tuple[str, str]:
     return _document(system, BODIES_DOCTYPE, spec), _document(cables, CABLES_DOCTYPE, spec)
 
 
-def _document(root: ET.Element, doctype: str, spec: object) -> str:
+def _document(root: ET.Element, doctype: str, spec: RobotSpec) -> str:
     ET.indent(root, space="  ")
     note = (
-        f"<!-- Written by cdpr-sym export from robot {spec.name} ({spec.source})."  # type: ignore[attr-defined]
+        f"<!-- Written by cdpr-sym export from robot {spec.name} ({spec.source})."
         " Platform reference point = joint origin; q_initial from the home pose through R. -->"
     )
     body = ET.tostring(root, encoding="unicode")

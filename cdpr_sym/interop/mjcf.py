@@ -27,11 +27,15 @@ Free joint conventions (checked in tests/test_verification_engines.py): qpos = [
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from cdpr_sym.interop.rotations import matrix_ours, quaternion
 from cdpr_sym.interop.xmltree import vector_text
+
+if TYPE_CHECKING:
+    from cdpr_sym.robot import RobotSpec
 
 SIGN_NOTE = (
     " Tension actuators: ctrl = -f (tension f >= 0; MuJoCo's tendon actuators push for ctrl > 0)."
@@ -39,7 +43,7 @@ SIGN_NOTE = (
 )
 
 
-def mjcf(spec: object) -> str:
+def mjcf(spec: RobotSpec) -> str:
     """The MJCF (XML text) of a robot.
 
     Parameters
@@ -53,15 +57,15 @@ def mjcf(spec: object) -> str:
         The ``<mujoco>`` document (see the module docstring for its layout and sign
         convention).
     """
-    inertia = np.asarray(spec.inertia, dtype=float)  # type: ignore[attr-defined]
-    home = np.asarray(spec.home, dtype=float)  # type: ignore[attr-defined]
-    root = ET.Element("mujoco", model=spec.name)  # type: ignore[attr-defined]
-    root.append(ET.Comment(f" cdpr-sym robot {spec.name}. " + SIGN_NOTE))  # type: ignore[attr-defined]
+    inertia = np.asarray(spec.inertia, dtype=float)
+    home = np.asarray(spec.home, dtype=float)
+    root = ET.Element("mujoco", model=spec.name)
+    root.append(ET.Comment(f" cdpr-sym robot {spec.name}. " + SIGN_NOTE))
     ET.SubElement(root, "compiler", angle="radian")
-    option = ET.SubElement(root, "option", gravity=vector_text(spec.gravity))  # type: ignore[attr-defined]
+    option = ET.SubElement(root, "option", gravity=vector_text(spec.gravity))
     ET.SubElement(option, "flag", contact="disable")
     world = ET.SubElement(root, "worldbody")
-    for i, a in enumerate(spec.anchors, start=1):  # type: ignore[attr-defined]
+    for i, a in enumerate(spec.anchors, start=1):
         ET.SubElement(world, "site", name=f"anchor{i}", pos=vector_text(a))
     body = ET.SubElement(
         world,
@@ -82,20 +86,20 @@ def mjcf(spec: object) -> str:
     ET.SubElement(
         body,
         "inertial",
-        pos=vector_text(spec.com),  # type: ignore[attr-defined]
-        mass=repr(float(spec.mass)),  # type: ignore[attr-defined]
+        pos=vector_text(spec.com),
+        mass=repr(float(spec.mass)),
         fullinertia=vector_text(full),
     )
-    for i, b in enumerate(spec.attachments, start=1):  # type: ignore[attr-defined]
+    for i, b in enumerate(spec.attachments, start=1):
         ET.SubElement(body, "site", name=f"attachment{i}", pos=vector_text(b))
     tendon = ET.SubElement(root, "tendon")
-    m = len(spec.anchors)  # type: ignore[attr-defined]
+    m = len(spec.anchors)
     for i in range(1, m + 1):
         spatial = ET.SubElement(tendon, "spatial", name=f"cable{i}")
         ET.SubElement(spatial, "site", site=f"anchor{i}")
         ET.SubElement(spatial, "site", site=f"attachment{i}")
     actuator = ET.SubElement(root, "actuator")
-    for i, (lo, hi) in enumerate(zip(spec.fmin, spec.fmax, strict=True), start=1):  # type: ignore[attr-defined]
+    for i, (lo, hi) in enumerate(zip(spec.fmin, spec.fmax, strict=True), start=1):
         limits = vector_text([-hi, -lo])
         ET.SubElement(
             actuator,

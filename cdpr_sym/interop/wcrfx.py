@@ -23,6 +23,7 @@ Layout (version 0.32) and how it maps to cdpr-sym:
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -30,6 +31,9 @@ from cdpr_sym.errors import InputError
 from cdpr_sym.interop import rotations
 from cdpr_sym.interop.toml_writer import DEFAULT_GRAVITY, RobotData, robot_name
 from cdpr_sym.interop.xmltree import Node, Source, number_text, parse
+
+if TYPE_CHECKING:
+    from cdpr_sym.robot import RobotSpec
 
 VERSION = "0.32"
 CABLE_NAME = "cdpr-sym cable"
@@ -183,13 +187,13 @@ def read(source: Source) -> tuple[RobotData, dict[str, str]]:
     return data, where
 
 
-def check_exportable(spec: object) -> None:
+def check_exportable(spec: RobotSpec) -> None:
     """Raise an InputError if the robot has something a ``.wcrfx`` cannot hold."""
-    source = spec.source  # type: ignore[attr-defined]
-    if not np.array_equal(np.asarray(spec.gravity, float), np.array(DEFAULT_GRAVITY)):  # type: ignore[attr-defined]
+    source = spec.source
+    if not np.array_equal(np.asarray(spec.gravity, float), np.array(DEFAULT_GRAVITY)):
         raise InputError(
             f"{source}: gravity: a .wcrfx holds no gravity (WireX uses [0, 0, -9.81]); this "
-            f"robot has {np.asarray(spec.gravity).tolist()}"  # type: ignore[attr-defined]
+            f"robot has {np.asarray(spec.gravity).tolist()}"
         )
     for key in ("fmin", "fmax"):
         values = np.asarray(getattr(spec, key), float)
@@ -211,28 +215,28 @@ def _set_orientation(elem: ET.Element, rot: np.ndarray) -> None:
             elem.set(f"a{i + 1}{j + 1}", number_text(rot[i, j]))
 
 
-def write(spec: object) -> str:
+def write(spec: RobotSpec) -> str:
     """The ``.wcrfx`` XML text of a robot (see the module docstring for the mapping)."""
     check_exportable(spec)
     root = ET.Element("models", version=VERSION)
     root.append(
         ET.Comment(
-            f" Written by cdpr-sym export from robot {spec.name} ({spec.source}). fmin ="  # type: ignore[attr-defined]
+            f" Written by cdpr-sym export from robot {spec.name} ({spec.source}). fmin ="
             " <cable minimum_load>, fmax = <winch><cable f_max>; <home> is cdpr-sym's home pose. "
         )
     )
     robot = ET.SubElement(
         root,
         "robot",
-        name=spec.name,  # type: ignore[attr-defined]
+        name=spec.name,
         id="",
         author="",
-        description=spec.description,  # type: ignore[attr-defined]
+        description=spec.description,
         generator="cdpr-sym export",
         motionpattern="3R3T",
     )
     geometry = ET.SubElement(robot, "geometry")
-    for i, (a, b) in enumerate(zip(spec.anchors, spec.attachments, strict=True), start=1):  # type: ignore[attr-defined]
+    for i, (a, b) in enumerate(zip(spec.anchors, spec.attachments, strict=True), start=1):
         chain = ET.SubElement(geometry, "chain", id=str(i), winchtype=WINCH_NAME)
         base = ET.SubElement(chain, "base")
         _set_position(base, a)
@@ -246,20 +250,20 @@ def write(spec: object) -> str:
         "platform",
         name=spec.name,
         description="",
-        mass=number_text(spec.mass),  # type: ignore[attr-defined]
+        mass=number_text(spec.mass),
     )
     tensor = ET.SubElement(platform, "inertiatensor")
-    inertia = np.asarray(spec.inertia, float)  # type: ignore[attr-defined]
+    inertia = np.asarray(spec.inertia, float)
     for r, a in enumerate("xyz"):
         for c, b in enumerate("xyz"):
             tensor.set(f"I{a}{b}", number_text(inertia[r, c]))
-    _set_position(ET.SubElement(platform, "centerofgravity"), spec.com)  # type: ignore[attr-defined]
-    home = np.asarray(spec.home, float)  # type: ignore[attr-defined]
+    _set_position(ET.SubElement(platform, "centerofgravity"), spec.com)
+    home = np.asarray(spec.home, float)
     home_elem = ET.SubElement(robot, "home")
     _set_position(home_elem, home[0:3])
     _set_orientation(home_elem, rotations.matrix_ours(home[3:6]))
-    ET.SubElement(root, "cable", name=CABLE_NAME, minimum_load=number_text(spec.fmin[0]))  # type: ignore[attr-defined]
+    ET.SubElement(root, "cable", name=CABLE_NAME, minimum_load=number_text(spec.fmin[0]))
     winch = ET.SubElement(root, "winch", name=WINCH_NAME, description="")
-    ET.SubElement(winch, "cable", f_max=number_text(spec.fmax[0]))  # type: ignore[attr-defined]
+    ET.SubElement(winch, "cable", f_max=number_text(spec.fmax[0]))
     ET.indent(root, space="  ")
     return '<?xml version="1.0" encoding="utf-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
