@@ -300,3 +300,71 @@ def test_export_refuses_gravity_caspr_cannot_hold(tmp_path: Path, capsys) -> Non
     err = capsys.readouterr().err
     assert "gravity" in err and "9.81" in err and "Traceback" not in err
     assert not list(tmp_path.glob("g_*.xml"))
+
+
+COGIRO_BODIES = """<?xml version="1.0" encoding="utf-8"?>
+<bodies_system>
+    <links display_range="-8 8 -6 6 0 6" view_angle="-37 32">
+      <link_rigid num="1" name="CoGiRo">
+        <joint type="SPATIAL_EULER_XYZ" q_initial="0 0 2.0 0 0 0"/>
+        <physical>
+          <mass>91.058</mass>
+          <com_location>-0.034 -0.013 0.264</com_location>
+          <end_location>0.0 0.0 0.0</end_location>
+          <inertia ref="com">
+            <Ixx>36.598</Ixx>
+            <Iyy>35.982</Iyy>
+            <Izz>25.439</Izz>
+            <Ixy>-0.453</Ixy>
+            <Ixz>3.012</Ixz>
+            <Iyz>-1.539</Iyz>
+          </inertia>
+        </physical>
+        <parent>
+          <num>0</num>
+          <location>0.0 0.0 0.0</location>
+        </parent>
+      </link_rigid>
+    </links>
+</bodies_system>"""
+
+COGIRO_LEGS = [  # CASPR's CoGiRo_cables.xml, cable set "original" (force 100 ... 5000 N)
+    ("-7.1775 -5.4361 5.3911", "0.5032 -0.4928 0.0"),
+    ("-7.4594 -5.1504 5.3999", "-0.5097 0.3508 0.9976"),
+    ("-7.3911 5.1940 5.3976", "-0.5032 -0.2700 0.0"),
+    ("-7.1026 5.4753 5.4094", "0.4960 0.3561 0.9996"),
+    ("7.2398 5.3759 5.4093", "-0.5032 0.4928 0.0"),
+    ("7.5208 5.0851 5.4200", "0.4998 -0.3404 0.9991"),
+    ("7.4461 -5.2539 5.3874", "0.5021 0.2750 -0.0007"),
+    ("7.1608 -5.5342 5.3973", "-0.5045 -0.3463 0.9976"),
+]
+
+
+def test_caspr_cogiro_imports_to_the_builtin(tmp_path: Path, capsys) -> None:  # noqa: ANN001
+    cables = (
+        '<?xml version="1.0" encoding="utf-8"?>\n'
+        '<!DOCTYPE cables SYSTEM "../../../../templates/cables.dtd">\n'
+        '<cables default_cable_set="original">\n  <cable_set id="original">\n'
+        + "".join(
+            S.cable(f"cable {i}", "100.0", "5000", a, b) for i, (a, b) in enumerate(COGIRO_LEGS, 1)
+        )
+        + "  </cable_set>\n</cables>"
+    )
+    b = write(tmp_path, "CoGiRo_bodies.xml", COGIRO_BODIES)
+    c = write(tmp_path, "CoGiRo_cables.xml", cables)
+    out = tmp_path / "cogiro.toml"
+    assert main(["import", str(c), str(b), "--out", str(out), "--json"]) == 0
+    import json
+
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["robot"] == "cogiro" and doc["status"] == "ok" and doc["format"] == "caspr"
+    assert doc["cable_set"] == "original" and doc["cables"] == 8 and doc["files"] == [out.name]
+    import hashlib
+
+    assert [s["sha256"] for s in doc["sources"]] == [
+        hashlib.sha256(p.read_bytes()).hexdigest() for p in (b, c)
+    ]
+    spec, ref = load_robot(out), load_robot("cogiro")
+    for key in ("anchors", "attachments", "com", "inertia", "fmin", "fmax", "gravity", "home"):
+        assert np.array_equal(getattr(spec, key), getattr(ref, key)), key
+    assert spec.mass == ref.mass and doc["digest"] == spec.digest()

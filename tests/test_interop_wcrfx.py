@@ -75,3 +75,18 @@ def test_per_cable_limits_are_refused_on_export(tmp_path: Path, capsys) -> None:
     err = capsys.readouterr().err
     assert "per-cable" in err and "Traceback" not in err
     assert not (tmp_path / "p.wcrfx").exists()
+
+
+def test_export_json_lists_files_and_what_was_not_exported(tmp_path: Path, capsys) -> None:  # noqa: ANN001
+    import json
+
+    out = tmp_path / "cogiro.wcrfx"
+    assert main(["export", "cogiro", "--format", "wcrfx", "--out", str(out), "--json"]) == 0
+    captured = capsys.readouterr()
+    doc = json.loads(captured.out)
+    assert doc["robot"] == "cogiro" and doc["status"] == "ok" and doc["format"] == "wcrfx"
+    assert doc["files"] == [str(out)] and out.is_file()
+    assert len(doc["not_exported"]) == 1 and "winch" in doc["not_exported"][0]
+    assert "winch" in captured.err
+    assert main(["export", "ipanema1", "--format", "wcrfx", "--out", str(out), "--json"]) == 2
+    assert "--force" in capsys.readouterr().err

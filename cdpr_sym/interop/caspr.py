@@ -226,9 +226,7 @@ def _cable_set(root: Node, wanted: str | None) -> tuple[str, Node]:
                 "default_cable_set",
             )
     if wanted not in ids:
-        raise InputError(
-            f"{root.source}: no cable_set with id {wanted!r} (the file has: {', '.join(ids)})"
-        )
+        raise root.fail(f"no cable_set with id {wanted!r} (the file has: {', '.join(ids)})")
     node = sets[ids.index(wanted)]
     return wanted, Node(node.elem, f"{root.path}/cable_set[{wanted}]", root.source)
 
