@@ -30,13 +30,16 @@ _LAZY: dict[str, tuple[str, str | None]] = {
     "simulate": ("cdpr_sym.sim.closed_loop", "simulate"),
     "codegen": ("cdpr_sym.codegen", None),
     "control": ("cdpr_sym.control", None),
+    "interop": ("cdpr_sym.interop", None),
     "model": ("cdpr_sym.model", None),
+    "interference": ("cdpr_sym.interference", None),
     "motion": ("cdpr_sym.motion", None),
     "report": ("cdpr_sym.report", None),
     "robust": ("cdpr_sym.robust", None),
     "sim": ("cdpr_sym.sim", None),
     "symbolic": ("cdpr_sym.symbolic", None),
     "tension": ("cdpr_sym.tension", None),
+    "workspace": ("cdpr_sym.workspace", None),
 }
 
 __all__ = [
