@@ -1,6 +1,10 @@
 """Loading a codegen folder back: :func:`load` -> :class:`CompiledModel`.
 
-The library is opened with ctypes and checked against manifest.json before use: the robot digest
+Before the library is opened it must be an intact ELF file (a truncated or overwritten library
+would crash the process with SIGBUS when mapped) with, in a compile-cache entry, the SHA-256
+recorded in library.sha256 (:mod:`cdpr_sym.codegen.integrity`); a damaged one is an
+:class:`~cdpr_sym.errors.InputError`. It is opened with ctypes and checked against manifest.json
+before use: the robot digest
 and CasADi version compiled into it, and for every function its symbols, number, names and
 shapes (dense sparsity patterns) of inputs and outputs. Each function is then a Python callable
 on numpy arrays (one C call per evaluation, through its ``_batch`` wrapper) with a
@@ -27,6 +31,8 @@ import numpy as np
 from cdpr_sym.errors import CdprError, InputError
 from cdpr_sym.robot import RobotSpec
 
+from .cache import LIBRARY_HASH
+from .integrity import library_problem
 from .manifest import read_manifest
 
 _c_int_p = ctypes.POINTER(ctypes.c_longlong)
@@ -61,6 +67,15 @@ class Port:
     def shape(self) -> tuple[int, ...]:
         """Shape of one value as a numpy array: (rows,) for a column vector, else (rows, cols)."""
         return (self.rows,) if self.cols == 1 else (self.rows, self.cols)
+
+
+def _recorded_hash(directory: Path) -> str | None:
+    """The library's SHA-256 recorded in ``directory/library.sha256`` (compile-cache entries
+    have one; ``codegen --out`` folders do not, and get the structural check only)."""
+    try:
+        return (directory / LIBRARY_HASH).read_text(encoding="ascii").strip()
+    except (OSError, UnicodeDecodeError):
+        return None
 
 
 def _identity(path: Path) -> tuple[int, int, int, int]:
@@ -365,6 +380,12 @@ class CompiledModel:
         self.library_path = directory / str(library)
         if not self.library_path.is_file():
             raise InputError(f"{directory}: the manifest names {library}, which is missing")
+        problem = library_problem(self.library_path, _recorded_hash(directory))
+        if problem is not None:
+            raise InputError(
+                f"{self.library_path}: the library is damaged ({problem}); rebuild it "
+                "(cdpr-sym codegen --force)"
+            )
         lib, opened = _open_library(self.library_path)
         self._check_build(lib)
         self.digest = str(manifest["robot"]["digest"])
