@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cdpr_sym.robust.equation import (
+    certified_hurwitz,
     definiteness,
     residual_scale,
     riccati_residual,
@@ -85,6 +86,44 @@ class PAudit:
     reasons: tuple[str, ...]
 
 
+def _scaled_audit(P, A, B, Q, beta):
+    """The audit's numbers for a P so large that the terms of (60) overflow (P = 1e308 I).
+
+    With ``s = max |P_ij|`` and ``P^ = P / s`` the terms of (60) divided by ``s^2`` are
+    ``T1 = (P^ A + A^T P^) / s``, ``T2 = Q / s^2`` and ``T3 = beta P^ B B^T P^``, all finite:
+    the relative residual ``|T1 + T2 - T3| / (|T1| + |T2| + |T3|)``, the definiteness of P and
+    of the implied Q (``T3 - T1`` up to the factor s^2) and the stability of ``A - beta B B^T
+    P`` (same signs as ``A / s - beta B B^T P^``) do not depend on that factor. The residual,
+    its norm and the eigenvalues are reported multiplied back (inf where they overflow).
+    """
+    s = float(np.max(np.abs(P)))
+    Ph = P / s
+    T1 = (Ph @ A + A.T @ Ph) / s
+    T2 = Q / s / s
+    T3 = beta * ((Ph @ B) @ (B.T @ Ph))
+    Rh = T1 + T2 - T3
+    scale = max(
+        float(np.linalg.norm(T1) + np.linalg.norm(T2) + np.linalg.norm(T3)),
+        np.finfo(float).tiny,
+    )
+    rel = float(np.linalg.norm(Rh)) / scale
+    pd, peig = definiteness(Ph)
+    q_pd, qeig = definiteness(T3 - T1)
+    K = beta * (B @ (B.T @ Ph))
+    stabilising = certified_hurwitz(A / s - K, np.abs(A) / s + np.abs(K))[0]
+    return (
+        Rh * s * s,
+        float(np.linalg.norm(Rh)) * s * s,
+        rel,
+        pd,
+        peig * s,
+        (T3 - T1) * s * s,
+        q_pd,
+        qeig * s * s,
+        stabilising,
+    )
+
+
 def audit_P(
     P: Sequence[float] | np.ndarray,
     A: np.ndarray,
@@ -122,17 +161,23 @@ def audit_P(
     A = np.asarray(A, dtype=float)
     B = np.asarray(B, dtype=float).reshape(A.shape[0], -1)
     Q = np.asarray(Q, dtype=float)
-    R = riccati_residual(P, A, B, Q, beta)
-    rnorm = float(np.linalg.norm(R))
-    rel = rnorm / residual_scale(P, A, B, Q, beta)
+    with np.errstate(over="ignore", invalid="ignore"):
+        R = riccati_residual(P, A, B, Q, beta)
+        implied = -riccati_residual(P, A, B, np.zeros_like(Q), beta)
+        direct = bool(np.all(np.isfinite(R)) and np.all(np.isfinite(implied)))
+        if direct:
+            rnorm = float(np.linalg.norm(R))
+            rel = rnorm / residual_scale(P, A, B, Q, beta)
+            pd, peig = definiteness(P)
+            q_pd, qeig = definiteness(implied)
+            K = beta * (B @ (B.T @ P))
+            stabilising = certified_hurwitz(A - K, np.abs(A) + np.abs(K))[0]
+        else:
+            R, rnorm, rel, pd, peig, implied, q_pd, qeig, stabilising = _scaled_audit(
+                P, A, B, Q, beta
+            )
     scale = float(np.max(np.abs(P)))
     symmetric = bool(np.max(np.abs(P - P.T)) <= SYMMETRY_RTOL * scale)
-    pd, peig = definiteness(P)
-    implied = riccati_residual(P, A, B, np.zeros_like(Q), beta)
-    implied = -implied
-    q_pd, qeig = definiteness(implied)
-    cl = np.linalg.eigvals(A - beta * (B @ (B.T @ P)))
-    stabilising = bool(np.all(cl.real < 0))
     reasons = []
     if not symmetric:
         reasons.append(f"P is not symmetric (p12 = {P[0, 1]:g}, p21 = {P[1, 0]:g})")
@@ -141,8 +186,9 @@ def audit_P(
             "P is not positive definite (eigenvalues " + ", ".join(f"{v:.6g}" for v in peig) + ")"
         )
     if not rel <= rtol:
+        overflow = "" if np.isfinite(rnorm) else ", beyond the range of double precision"
         reasons.append(
-            f"P does not solve (60): residual norm {rnorm:.6g} "
+            f"P does not solve (60): residual norm {rnorm:.6g}{overflow} "
             f"(relative {rel:.3g} > tolerance {rtol:g})"
         )
     return PAudit(

@@ -34,7 +34,12 @@ __all__ = [
     "is_hurwitz",
     "definiteness",
     "riccati_scaling",
+    "componentwise_residual",
+    "scaled_definiteness",
+    "certified_hurwitz",
+    "eigenvalues",
     "PD_RTOL",
+    "HURWITZ_RTOL",
 ]
 
 #: Relative tolerance of every positive-definiteness test: the smallest eigenvalue must exceed
@@ -254,3 +259,107 @@ def riccati_scaling(A: np.ndarray, Q: np.ndarray, beta: float) -> float:
     if g >= an:
         return float(np.sqrt(qn / abs(beta)))
     return qn / an
+
+
+def componentwise_residual(
+    P: np.ndarray, A: np.ndarray, B: np.ndarray, Q: np.ndarray, beta: float
+) -> float:
+    """The residual of eq (60) relative to its terms, entry by entry.
+
+    ``max_ij |R_ij| / S_ij`` with ``R = P A + A^T P + Q - beta P B B^T P`` and ``S = |P| |A| +
+    |A|^T |P| + |Q| + |beta| |P B| |P B|^T`` (absolute values entry by entry): the size the
+    rounding of each term gives to ``R_ij``. Unlike the normwise relative residual it does not
+    change under a diagonal change of state coordinates (``P -> D P D``, ``A -> D^-1 A D``),
+    so a badly scaled design (k1 = 1e10) is judged as accurately as a balanced one. Entries
+    whose terms are all zero count only if ``R_ij`` is not zero (then the result is inf).
+    """
+    P = np.asarray(P, dtype=float)
+    PB = P @ B
+    R = riccati_residual(P, A, B, Q, beta)
+    aP, aA, aPB = np.abs(P), np.abs(A), np.abs(PB)
+    S = aP @ aA + aA.T @ aP + np.abs(Q) + abs(beta) * (aPB @ aPB.T)
+    aR = np.abs(R)
+    if not (np.all(np.isfinite(aR)) and np.all(np.isfinite(S))):
+        return float("inf")
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(S > 0, aR / np.where(S > 0, S, 1.0), np.where(aR > 0, np.inf, 0.0))
+    return float(ratio.max())
+
+
+def scaled_definiteness(M: np.ndarray, rtol: float = PD_RTOL) -> bool:
+    """Positive definiteness of a symmetric ``M`` judged on its correlation form.
+
+    ``M > 0`` iff its diagonal is positive and ``C = D M D > 0`` with ``D = diag(M_ii)^-1/2``
+    (a congruence). ``C`` has a unit diagonal, so the test ``lambda_min(C) > rtol
+    lambda_max(C)`` does not depend on the units of the state (a P with entries 1e-10 and
+    1e10 is judged by its shape, not its spread).
+    """
+    M = 0.5 * (np.asarray(M, dtype=float) + np.asarray(M, dtype=float).T)
+    d = np.diag(M)
+    if not (np.all(np.isfinite(M)) and np.all(d > 0)):
+        return False
+    s = 1.0 / np.sqrt(d)
+    eig = np.linalg.eigvalsh(M * s[:, None] * s[None, :])
+    return bool(eig[0] > 0.0 and eig[0] > rtol * abs(eig[-1]))
+
+
+#: For n != 2, a closed-loop eigenvalue counts as stable when ``Re(lambda) < -HURWITZ_RTOL
+#: |lambda|``.
+HURWITZ_RTOL = 1e-10
+
+
+def eigenvalues(M: np.ndarray) -> np.ndarray:
+    """Eigenvalues of a square matrix; a 2 x 2 one in closed form with the stable formulas
+    (the small root of a stiff pair, -1e-13 beside -1e10, is computed as det / large root
+    instead of being lost to cancellation as in a Schur step)."""
+    M = np.asarray(M, dtype=float)
+    if M.shape != (2, 2) or not np.all(np.isfinite(M)):
+        return np.linalg.eigvals(M)
+    tr = M[0, 0] + M[1, 1]
+    det = M[0, 0] * M[1, 1] - M[0, 1] * M[1, 0]
+    half = 0.5 * tr
+    m = max(abs(half), np.sqrt(abs(det)))  # the discriminant scaled by m^2 (no overflow)
+    if not (m > 0 and np.isfinite(m)):
+        return np.linalg.eigvals(M) if not m == 0 else np.zeros(2)
+    disc = (half / m) ** 2 - (det / m) / m
+    if disc < 0:
+        w = m * np.sqrt(-disc)
+        return np.array([complex(half, -w), complex(half, w)])
+    big = half - m * np.sqrt(disc) if half <= 0 else half + m * np.sqrt(disc)
+    small = det / big if big != 0 else 0.0
+    return np.sort(np.array([big, small]))
+
+
+def certified_hurwitz(
+    M: np.ndarray, sizes: np.ndarray | None = None, rtol: float = HURWITZ_RTOL
+) -> tuple[bool, np.ndarray]:
+    """Whether every eigenvalue of ``M`` lies in the open left half plane, beyond rounding.
+
+    For a 2 x 2 matrix (the error dynamics of eq 54) the test is Routh's, exact apart from
+    rounding: ``trace < 0`` and ``det > 0``, each by more than ``8 eps`` times the size of the
+    terms it is computed from. ``sizes`` bounds the magnitude of the terms that make up each
+    entry of M (for ``A - beta B B^T P``: ``|A| + |beta B B^T P|``), so that an entry that is
+    a cancellation of large terms (a closed-loop pole on the imaginary axis computed with a
+    real part of rounding size) is not taken for a decided sign; default ``|M|``. A slow but
+    stable pole (-1e-13 beside -1e10) and a lightly damped one (damping ratio 1e-75) pass.
+    Otherwise every eigenvalue (LAPACK's, balanced) must have ``Re(lambda) < -rtol
+    |lambda|``: at least ``rtol`` radians away from the imaginary axis.
+
+    Returns
+    -------
+    stable : bool
+    eigenvalues : ndarray
+    """
+    M = np.asarray(M, dtype=float)
+    eig = eigenvalues(M)
+    if not np.all(np.isfinite(eig)):
+        return False, eig
+    if M.shape == (2, 2):
+        S = np.abs(M) if sizes is None else np.maximum(np.abs(sizes), np.abs(M))
+        eps = 8.0 * np.finfo(float).eps
+        tr = M[0, 0] + M[1, 1]
+        det = M[0, 0] * M[1, 1] - M[0, 1] * M[1, 0]
+        tr_err = eps * (S[0, 0] + S[1, 1])
+        det_err = eps * (S[0, 0] * S[1, 1] + S[0, 1] * S[1, 0])
+        return bool(tr < -tr_err and det > det_err), eig
+    return bool(np.all(eig.real < -rtol * np.abs(eig))), eig

@@ -29,6 +29,7 @@ only: its import takes longer than everything else in ``cdpr-sym hinf`` together
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -127,8 +128,11 @@ def solve_lmi(
     # balance A (diagonal T from scipy.linalg.matrix_balance): (60) in z has
     # A_z = T^-1 A T, B_z = T^-1 B, Q_z = T^T Q T, and P = T^-T P_z T^-1.
     coordinates = [np.eye(n)]
-    _, (scale, _) = scipy.linalg.matrix_balance(A, permute=False, separate=True)
-    if not np.allclose(scale, 1.0):
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore", RuntimeWarning)  # overflowing exponents (k1 = 1e-300)
+        _, (scale, _) = scipy.linalg.matrix_balance(A, permute=False, separate=True)
+    scale = np.asarray(scale, dtype=float)
+    if np.all(np.isfinite(scale)) and np.all(scale > 0) and not np.allclose(scale, 1.0):
         coordinates.append(np.diag(scale))
     fallback = None
     for T in coordinates:
