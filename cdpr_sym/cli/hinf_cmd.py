@@ -27,9 +27,10 @@ def register(sub: argparse._SubParsersAction) -> None:
             "Check the H-infinity condition of the robust neuro-adaptive controller. For the "
             "error dynamics A_m = [[0, 1], [-k1, -k2]], B_m = [0, 1]^T (eq 54) it solves the "
             "Riccati-like equation (60) P A_m + A_m^T P + Q - (2/kappa - 1/rho^2) "
-            "P B_m B_m^T P = 0 for the stabilising P > 0 (Hamiltonian stable subspace, every "
-            "answer verified), cross-checks it with an LMI (cvxpy + Clarabel), reports the "
-            "paper's sufficient condition 2 rho^2 >= kappa and the exact smallest attenuation "
+            "P B_m B_m^T P = 0 for the stabilising P > 0 (Hamiltonian stable subspace, with "
+            "other methods when it fails; every answer verified by its residual), "
+            "cross-checks it with an LMI (cvxpy + Clarabel), reports the paper's sufficient "
+            "condition 2 rho^2 >= kappa and the exact smallest attenuation "
             "level rho_min, and audits a given P. Without options it checks the paper's "
             "design (k1 = 0.6, k2 = 1.6, kappa = rho^2 = 0.1, Q = I)."
         ),
@@ -101,6 +102,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+# How the verified P was found (cdpr_sym.robust.riccati's methods), for the text output.
+_METHOD = {
+    "hamiltonian": "Hamiltonian stable subspace",
+    "companion": "closed form of its 2 x 2 entries",
+    "balanced-hamiltonian": "balanced Hamiltonian stable subspace",
+    "scipy-care": "scipy's solve_continuous_are",
+    "lyapunov": "Lyapunov equation (beta = 0)",
+}
+
+
 def _vec(values) -> str:
     parts = []
     for v in values:
@@ -133,7 +144,7 @@ def format_design(d) -> str:
     r = d.riccati
     if r.solvable:
         out += [
-            "  Riccati equation (60), Hamiltonian stable subspace: solvable",
+            f"  Riccati equation (60), {_METHOD.get(r.method, r.method)}: solvable",
             _indent(format_matrix("P", r.P), "    "),
             f"    residual norm {r.residual_norm:.3g} (relative {r.relative_residual:.3g}), "
             f"eigenvalues of P {_vec(r.P_eigenvalues)}",
@@ -141,6 +152,7 @@ def format_design(d) -> str:
         ]
     else:
         out.append(f"  Riccati equation (60): not solvable: {r.reason}")
+        out += [f"    {attempt}" for attempt in r.attempts[1:]]
     lm = d.lmi
     if lm is not None:
         line = f"  LMI ({lm.form} form, cvxpy + {lm.solver}): feasible {yes[lm.feasible]}"

@@ -164,10 +164,10 @@ def audit_P(
     with np.errstate(over="ignore", invalid="ignore"):
         R = riccati_residual(P, A, B, Q, beta)
         implied = -riccati_residual(P, A, B, np.zeros_like(Q), beta)
-        direct = bool(np.all(np.isfinite(R)) and np.all(np.isfinite(implied)))
+        rnorm = float(np.linalg.norm(R))
+        rel = rnorm / residual_scale(P, A, B, Q, beta)
+        direct = bool(np.all(np.isfinite(implied)) and np.isfinite(rnorm) and np.isfinite(rel))
         if direct:
-            rnorm = float(np.linalg.norm(R))
-            rel = rnorm / residual_scale(P, A, B, Q, beta)
             pd, peig = definiteness(P)
             q_pd, qeig = definiteness(implied)
             K = beta * (B @ (B.T @ P))

@@ -37,7 +37,7 @@ matter beyond rounding). The checks, with their tolerances:
 
 - residual: :func:`~cdpr_sym.robust.equation.componentwise_residual` ``<= rtol`` (1e-9), the
   residual of (60) entry by entry relative to the size of its terms (invariant under a change
-  of state units), or the normwise ``|R|_F / residual_scale <= rtol``;
+  of state units; ``relative_residual``, the normwise one, is reported too);
 - P = P^T > 0: P is symmetric by construction, and positive definite in its correlation form
   (:func:`~cdpr_sym.robust.equation.scaled_definiteness`, relative 1e-12);
 - stabilising: every eigenvalue of ``A - beta B B^T P`` has ``Re < -1e-10 |lambda|``
@@ -75,8 +75,7 @@ __all__ = [
     "AXIS_RTOL",
 ]
 
-#: A solution's residual must satisfy ``componentwise_residual <= RESIDUAL_RTOL`` (or the
-#: normwise ``|R|_F <= RESIDUAL_RTOL * residual_scale``).
+#: A solution's residual must satisfy ``componentwise_residual <= RESIDUAL_RTOL``.
 RESIDUAL_RTOL = 1e-9
 #: Hamiltonian eigenvalues with ``|Re| <= AXIS_RTOL * |H|_F`` count as on the imaginary axis
 #: (the first method stops there; the others are still tried).
@@ -218,10 +217,9 @@ def verify_solution(P, A, B, Q, beta, rtol: float = RESIDUAL_RTOL) -> list[str]:
     problems = []
     if not np.array_equal(P, P.T):
         problems.append("P is not symmetric")
-    _, rel = _relative(P, A, B, Q, beta)
     cw = componentwise_residual(P, A, B, Q, beta)
-    if not (cw <= rtol or rel <= rtol):
-        problems.append(f"relative residual {min(rel, cw):.3g} > {rtol:g}")
+    if not cw <= rtol:
+        problems.append(f"relative residual {cw:.3g} > {rtol:g} (entry by entry)")
     if not scaled_definiteness(P):
         _, peig = definiteness(P)
         problems.append(
