@@ -30,7 +30,7 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
-from cdpr_sym.codegen.integrity import file_sha256, library_problem
+from cdpr_sym.codegen.integrity import file_sha256, library_problem, recorded_sha256
 from cdpr_sym.codegen.manifest import MANIFEST
 
 __all__ = ["cache_root", "lookup", "store", "compile_cached", "file_sha256", "LIBRARY_HASH"]
@@ -49,18 +49,9 @@ def cache_root() -> Path | None:
     return base / "cdpr-sym"
 
 
-def _recorded(path: Path) -> str | None:
-    """The SHA-256 recorded in ``path``, or None when it is missing or unreadable."""
-    try:
-        text = path.read_text(encoding="ascii").strip()
-    except (OSError, UnicodeDecodeError):
-        return None
-    return text if len(text) == 64 else None
-
-
 def _intact(library: Path, hash_file: Path) -> bool:
     """The library exists, has a recorded hash, and passes :func:`library_problem` with it."""
-    recorded = _recorded(hash_file)
+    recorded = recorded_sha256(hash_file)
     return recorded is not None and library_problem(library, recorded) is None
 
 

@@ -16,7 +16,7 @@ import hashlib
 import struct
 from pathlib import Path
 
-__all__ = ["file_sha256", "elf_problem", "library_problem"]
+__all__ = ["file_sha256", "recorded_sha256", "elf_problem", "library_problem"]
 
 _PT_LOAD = 1
 
@@ -28,6 +28,16 @@ def file_sha256(path: Path) -> str:
         for block in iter(lambda: handle.read(1 << 20), b""):
             digest.update(block)
     return digest.hexdigest()
+
+
+def recorded_sha256(path: Path) -> str | None:
+    """The SHA-256 recorded in the text file ``path``, or None when it is missing, unreadable
+    or not 64 characters."""
+    try:
+        text = path.read_text(encoding="ascii").strip()
+    except (OSError, UnicodeDecodeError):
+        return None
+    return text if len(text) == 64 else None
 
 
 def elf_problem(path: Path) -> str | None:

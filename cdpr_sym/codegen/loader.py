@@ -32,7 +32,7 @@ from cdpr_sym.errors import CdprError, InputError
 from cdpr_sym.robot import RobotSpec
 
 from .cache import LIBRARY_HASH
-from .integrity import library_problem
+from .integrity import library_problem, recorded_sha256
 from .manifest import read_manifest
 
 _c_int_p = ctypes.POINTER(ctypes.c_longlong)
@@ -67,15 +67,6 @@ class Port:
     def shape(self) -> tuple[int, ...]:
         """Shape of one value as a numpy array: (rows,) for a column vector, else (rows, cols)."""
         return (self.rows,) if self.cols == 1 else (self.rows, self.cols)
-
-
-def _recorded_hash(directory: Path) -> str | None:
-    """The library's SHA-256 recorded in ``directory/library.sha256`` (compile-cache entries
-    have one; ``codegen --out`` folders do not, and get the structural check only)."""
-    try:
-        return (directory / LIBRARY_HASH).read_text(encoding="ascii").strip()
-    except (OSError, UnicodeDecodeError):
-        return None
 
 
 def _identity(path: Path) -> tuple[int, int, int, int]:
@@ -380,7 +371,8 @@ class CompiledModel:
         self.library_path = directory / str(library)
         if not self.library_path.is_file():
             raise InputError(f"{directory}: the manifest names {library}, which is missing")
-        problem = library_problem(self.library_path, _recorded_hash(directory))
+        # compile-cache entries have library.sha256; codegen --out folders get the ELF check only
+        problem = library_problem(self.library_path, recorded_sha256(directory / LIBRARY_HASH))
         if problem is not None:
             raise InputError(
                 f"{self.library_path}: the library is damaged ({problem}); rebuild it "

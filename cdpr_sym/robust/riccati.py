@@ -412,7 +412,11 @@ def solve_riccati(
     with np.errstate(all="ignore"), warnings.catch_warnings():
         # scipy warns when it perturbs a near-singular Lyapunov problem: the checks judge it
         warnings.simplefilter("ignore", RuntimeWarning)
-        H_eig, P1, reason, candidate = _primary(A, B, Q, beta, n)
+        try:
+            H_eig, P1, reason, candidate = _primary(A, B, Q, beta, n)
+        except (ValueError, np.linalg.LinAlgError, scipy.linalg.LinAlgError) as exc:
+            H_eig, P1, candidate = np.full(2 * n, np.nan), None, None
+            reason = f"the Hamiltonian solve failed ({exc})"
         attempts: list[str] = []
         tries = [("hamiltonian", lambda: (P1, reason))]
         tries.append(("companion", lambda: _companion(A, B, Q, beta)))
