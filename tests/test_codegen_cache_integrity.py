@@ -161,6 +161,31 @@ def test_damaged_tension_library_is_rebuilt(cache: Path, how: str) -> None:
     np.testing.assert_allclose(c.tensions, fast.tensions, rtol=0, atol=1e-9 * spec.fmax.max())
 
 
+def test_truncated_tension_library_in_a_fresh_process(cache: Path) -> None:
+    """The issue's crash: a fresh process using TensionSolver(method="c") after its cached
+    library was truncated exited with SIGBUS (135). Now it exits 0 and prints the tensions
+    of the numpy solver (1e-9 relative to fmax)."""
+    from cdpr_sym.tension import TensionSolver
+    from cdpr_sym.tension.csolver import compile_shared, generate_source
+
+    spec = load_robot("ipanema1")
+    damage(compile_shared(generate_source(spec), spec.name), "truncate")
+    code = (
+        "import json; from cdpr_sym.tension import TensionSolver;"
+        "r = TensionSolver('ipanema1', method='c').solve([[0.1, -0.2, 1.0, 0, 0, 0]]);"
+        "print(json.dumps(r.tensions.tolist()))"
+    )
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "CDPR_SYM_CACHE": str(cache)}
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300
+    )
+    assert done.returncode == 0, (done.returncode, done.stderr)
+    fast = TensionSolver(spec, method="fast").solve([[0.1, -0.2, 1.0, 0, 0, 0]])
+    np.testing.assert_allclose(
+        json.loads(done.stdout), fast.tensions, rtol=0, atol=1e-9 * spec.fmax.max()
+    )
+
+
 def _simulate(cache: Path, loop: str) -> tuple[int, dict, str]:
     env = {**os.environ, "PYTHONPATH": str(ROOT), "CDPR_SYM_CACHE": str(cache)}
     done = subprocess.run(
