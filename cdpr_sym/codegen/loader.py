@@ -1,6 +1,10 @@
 """Loading a codegen folder back: :func:`load` -> :class:`CompiledModel`.
 
-The library is opened with ctypes and checked against manifest.json before use: the robot digest
+Before the library is opened it must be an intact ELF file (a truncated or overwritten library
+would crash the process with SIGBUS when mapped) with, in a compile-cache entry, the SHA-256
+recorded in library.sha256 (:mod:`cdpr_sym.codegen.integrity`); a damaged one is an
+:class:`~cdpr_sym.errors.InputError`. It is opened with ctypes and checked against manifest.json
+before use: the robot digest
 and CasADi version compiled into it, and for every function its symbols, number, names and
 shapes (dense sparsity patterns) of inputs and outputs. Each function is then a Python callable
 on numpy arrays (one C call per evaluation, through its ``_batch`` wrapper) with a
@@ -27,6 +31,8 @@ import numpy as np
 from cdpr_sym.errors import CdprError, InputError
 from cdpr_sym.robot import RobotSpec
 
+from .cache import LIBRARY_HASH
+from .integrity import library_problem, recorded_sha256
 from .manifest import read_manifest
 
 _c_int_p = ctypes.POINTER(ctypes.c_longlong)
@@ -365,6 +371,13 @@ class CompiledModel:
         self.library_path = directory / str(library)
         if not self.library_path.is_file():
             raise InputError(f"{directory}: the manifest names {library}, which is missing")
+        # compile-cache entries have library.sha256; codegen --out folders get the ELF check only
+        problem = library_problem(self.library_path, recorded_sha256(directory / LIBRARY_HASH))
+        if problem is not None:
+            raise InputError(
+                f"{self.library_path}: the library is damaged ({problem}); rebuild it "
+                "(cdpr-sym codegen --force)"
+            )
         lib, opened = _open_library(self.library_path)
         self._check_build(lib)
         self.digest = str(manifest["robot"]["digest"])
