@@ -24,11 +24,14 @@ from cdpr_sym.errors import InputError
 DEFAULT_ROBOT = "ipanema1"
 NAME_PATTERN = re.compile(r"[a-z][a-z0-9_]*\Z")
 
-_TOP_KEYS = {"name", "description", "gravity", "platform", "limits", "winch", "cables"}
+_TOP_KEYS = {"name", "description", "gravity", "platform", "limits", "winch", "cables", "cable"}
 _PLATFORM_KEYS = {"mass", "com", "inertia", "home"}
 _LIMIT_KEYS = {"fmin", "fmax"}
 _WINCH_KEYS = {"inertia", "damping", "radius"}
-_CABLE_KEYS = {"anchor", "attachment", "fmin", "fmax"}
+#: Cable-model keys of the optional [cable] table and of each [[cables]] table (issue 15).
+_CABLE_MODEL_KEYS = {"model", "EA", "mass_per_length", "diameter"}
+_CABLE_KEYS = {"anchor", "attachment", "fmin", "fmax"} | _CABLE_MODEL_KEYS
+CABLE_MODELS = ("ideal", "elastic", "catenary")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -71,6 +74,9 @@ class RobotSpec:
         Drum parameters, when the file has a ``[winch]`` table.
     source : str
         Where the spec came from (``builtin:NAME`` or a file path), used in messages.
+    cable_models : CableModels or None
+        Cable models and properties (``[cable]`` and the per-cable keys), when the file has
+        any of them.
     """
 
     name: str
@@ -86,6 +92,7 @@ class RobotSpec:
     fmax: np.ndarray
     winch: Winch | None = None
     source: str = "<memory>"
+    cable_models: CableModels | None = None
 
     @property
     def num_cables(self) -> int:
@@ -120,6 +127,9 @@ class RobotSpec:
         }
         if self.winch is not None:
             doc["winch"] = dataclasses.asdict(self.winch)
+        if self.cable_models is not None:
+            for entry, props in zip(doc["cables"], self.cable_models.per_cable(), strict=True):
+                entry.update(props)
         return doc
 
     def digest(self) -> str:
@@ -151,6 +161,8 @@ class RobotSpec:
                 f"  winch:      inertia {w.inertia:g} kg m^2, damping {w.damping:g} N m s/rad,"
                 f" radius {w.radius:g} m"
             )
+        if self.cable_models is not None:
+            lines.append(f"  cable model: {self.cable_models.describe()}")
         lines.append("  cable  anchor a_i (base frame)            attachment b_i (platform frame)")
         for i, (a, b) in enumerate(zip(self.anchors, self.attachments, strict=True), start=1):
             lines.append(f"  {i:5d}  {_vec(a):34s} {_vec(b)}")
@@ -366,6 +378,7 @@ class _Validator:
             fmax=np.array(fmaxs),
             winch=winch,
             source=self.source,
+            cable_models=_cable_models(self, doc),
         )
 
     def check_limits(self, fmin: float, fmax: float, path: str) -> None:
@@ -391,6 +404,108 @@ class _Validator:
                 f"principal moments {_vec(eig)} violate the triangle inequality "
                 f"I1 + I2 >= I3 (no rigid body has them)",
             )
+
+
+# ---------------------------------------------------------------------------------------------
+# Cable models (issue 15): the optional [cable] table and the per-cable overrides
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class CableModels:
+    """Model and properties of every cable (the ``[cable]`` table, overridden per cable).
+
+    Attributes
+    ----------
+    model : tuple[str, ...]
+        Per cable ``"ideal"`` (rigid, massless, straight), ``"elastic"`` (straight axial
+        spring) or ``"catenary"`` (Irvine's elastic catenary); ``"ideal"`` when not given.
+    EA : numpy.ndarray
+        Axial stiffness E A [N] per cable, shape (m,); NaN where not given.
+    mass_per_length : numpy.ndarray
+        Linear mass of the unstretched cable [kg/m], shape (m,); NaN where not given.
+    diameter : numpy.ndarray
+        Cable diameter [m] (for interference checks), shape (m,); NaN where not given.
+    """
+
+    model: tuple[str, ...]
+    EA: np.ndarray
+    mass_per_length: np.ndarray
+    diameter: np.ndarray
+
+    def per_cable(self) -> list[dict[str, Any]]:
+        """The keys given for each cable, as in a ``[[cables]]`` table (NaN left out)."""
+        out = []
+        for i, model in enumerate(self.model):
+            entry: dict[str, Any] = {"model": model}
+            for key in ("EA", "mass_per_length", "diameter"):
+                value = float(getattr(self, key)[i])
+                if math.isfinite(value):
+                    entry[key] = value
+            out.append(entry)
+        return out
+
+    def describe(self) -> str:
+        """One line for :meth:`RobotSpec.summary`."""
+        parts = [f"model {'/'.join(sorted(set(self.model)))}"]
+        for key, unit in (("EA", "N"), ("mass_per_length", "kg/m"), ("diameter", "m")):
+            values = getattr(self, key)
+            given = values[np.isfinite(values)]
+            if given.size:
+                text = f"{given[0]:g}" if np.ptp(given) == 0 else _vec(values)
+                parts.append(f"{key} {text} {unit}")
+        return ", ".join(parts)
+
+
+def _cable_models(check: _Validator, doc: dict) -> CableModels | None:
+    """Validate the ``[cable]`` table and the per-cable model keys (None when there are none).
+
+    Every model key must be given as a number > 0; an ``elastic`` cable needs ``EA`` and a
+    ``catenary`` cable ``EA`` and ``mass_per_length`` (from ``[cable]`` or its own table).
+    """
+    cables = doc["cables"]
+    if "cable" not in doc and not any(_CABLE_MODEL_KEYS & set(c) for c in cables):
+        return None
+    defaults = check.table(doc.get("cable", {}), "cable", _CABLE_MODEL_KEYS, set())
+    base = _cable_entry(check, defaults, "cable")
+    models, columns = [], {key: [] for key in ("EA", "mass_per_length", "diameter")}
+    for i, cable in enumerate(cables, start=1):
+        path = f"cables[{i}]"
+        entry = {**base, **_cable_entry(check, cable, path)}
+        model = entry.get("model", "ideal")
+        needs = {"elastic": ("EA",), "catenary": ("EA", "mass_per_length")}.get(model, ())
+        for key in needs:
+            if key not in entry:
+                raise check.fail(
+                    f"{path}.{key}",
+                    f'missing: model "{model}" needs {key} (in [cable] or in this cable\'s table)',
+                )
+        models.append(model)
+        for key, column in columns.items():
+            column.append(entry.get(key, math.nan))
+    return CableModels(model=tuple(models), **{key: np.array(col) for key, col in columns.items()})
+
+
+def _cable_entry(check: _Validator, table: dict, path: str) -> dict[str, Any]:
+    """The model keys of one table, checked: model one of CABLE_MODELS, numbers > 0."""
+    entry: dict[str, Any] = {}
+    if "model" in table:
+        model = table["model"]
+        if model not in CABLE_MODELS:
+            raise check.fail(
+                f"{path}.model",
+                f"expected one of {', '.join(repr(m) for m in CABLE_MODELS)}, "
+                f"got {_type_name(model)}",
+            )
+        entry["model"] = model
+    for key in ("EA", "mass_per_length", "diameter"):
+        if key in table:
+            value = table[key]
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise check.fail(f"{path}.{key}", f"expected a number > 0, got {_type_name(value)}")
+            if not math.isfinite(value) or value <= 0:
+                raise check.fail(f"{path}.{key}", f"expected a number > 0, got {value}")
+            entry[key] = float(value)
+    return entry
 
 
 def _join(path: str, key: str) -> str:
