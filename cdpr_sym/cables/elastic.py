@@ -34,7 +34,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from cdpr_sym.cables import geometry
+from cdpr_sym.cables import geometry, newton
 from cdpr_sym.cables.properties import axial_stiffness
 from cdpr_sym.errors import InputError, NoSolution
 from cdpr_sym.robot import RobotSpec
@@ -45,6 +45,8 @@ __all__ = ["ElasticCables", "StaticEquilibrium", "RESIDUAL_TOL", "cable_lengths"
 #: Largest accepted equilibrium residual max|r| / F (F: the force scale of the problem, see
 #: :meth:`ElasticCables.force_scale`; moments in N m against F times 1 m).
 RESIDUAL_TOL = 1e-9
+#: Largest change of a position [m] or angle [rad] in one damped Newton step.
+POSE_STEP = 0.02
 #: Newton iterations of the rootfinders.
 MAX_ITERATIONS = 60
 
@@ -120,8 +122,14 @@ class ElasticCables:
             "elastic_forward",
             "fast_newton",
             equations,
-            {"max_iter": MAX_ITERATIONS, "abstol": 1e-14, "abstolStep": 1e-15},
+            {
+                "max_iter": MAX_ITERATIONS,
+                "abstol": 1e-14,
+                "abstolStep": 1e-15,
+                "error_on_fail": False,
+            },
         )
+        self._equations = newton.jacobian_function(equations)
         q0 = ca.MX.sym("q0", 6)
         mx = {"l0": ca.MX.sym("l0", m), "EA": ca.MX.sym("EA", m), "w_ext": ca.MX.sym("w_ext", 6)}
         mx_scale = ca.MX.sym("scale")
@@ -206,8 +214,8 @@ class ElasticCables:
         Raises
         ------
         NoSolution
-            Newton's method did not reach the tolerance (no equilibrium near q0, e.g. every
-            cable slack): the residual it reached is in the message; a wrong pose is never
+            Damped Newton (steps of at most :data:`POSE_STEP`) did not reach the tolerance
+            (no equilibrium near q0, e.g. every cable slack): the residual it reached is in the message; a wrong pose is never
             returned.
         """
         m = self.spec.num_cables
@@ -217,12 +225,12 @@ class ElasticCables:
         w = np.zeros(6) if w_ext is None else np.asarray(w_ext, dtype=float).ravel()
         start = np.array(self.spec.home if q0 is None else q0, dtype=float).ravel()
         scale = self.force_scale(w)
-        q = np.array(self.functions["forward"](start, l0, self.EA, w, scale)).ravel()
-        if not np.all(np.isfinite(q)):
-            raise NoSolution(
-                "elastic forward problem: Newton's method diverged from the start pose (no "
-                "equilibrium near it for these unstretched lengths)"
-            )
+        # Damped Newton with limited steps stays in the start's basin; the plain rootfinder
+        # (functions["forward"], for generated code) may jump to a far equilibrium.
+        params = np.concatenate([l0, self.EA, w, [scale]])
+        q, _ = newton.solve(
+            self._equations, start, params, tol=1e-14, max_step=np.full(6, POSE_STEP)
+        )
         res, scale = self.residual(q, l0, w)
         if not res <= tol:
             raise NoSolution(
