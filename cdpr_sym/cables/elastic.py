@@ -215,8 +215,8 @@ class ElasticCables:
         ------
         NoSolution
             Damped Newton (steps of at most :data:`POSE_STEP`) did not reach the tolerance
-            (no equilibrium near q0, e.g. every cable slack): the residual it reached is in the message; a wrong pose is never
-            returned.
+            (no equilibrium near q0, e.g. every cable slack): the residual it reached is in
+            the message; a wrong pose is never returned.
         """
         m = self.spec.num_cables
         l0 = np.asarray(l0, dtype=float).ravel()

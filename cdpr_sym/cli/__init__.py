@@ -25,6 +25,7 @@ COMMAND_MODULES = [
     "verify_cmd",
     "codegen_cmd",
     "tension_cmd",
+    "stiffness_cmd",
     "workspace_cmd",
     "hinf_cmd",
     "trajectory_cmd",

@@ -1,0 +1,199 @@
+"""The smallest translational stiffness over a grid of poses: a workspace criterion and map.
+
+At each position of the grid x * y * z (one orientation) the tensions come from the tension
+solver (static, gravity only); where they exist, K(q, f) gives the smallest translational
+stiffness k_min (:mod:`cdpr_sym.cables.stiffness`). A pose belongs to the stiffness workspace
+when it is wrench-feasible and k_min >= ``threshold``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cdpr_sym.cables.stiffness import Stiffness, min_translational_stiffness
+from cdpr_sym.errors import InputError
+from cdpr_sym.robot import RobotSpec
+
+__all__ = ["StiffnessMap", "stiffness_map", "write_csv", "plot_png"]
+
+
+@dataclasses.dataclass
+class StiffnessMap:
+    """The smallest translational stiffness on a grid.
+
+    Attributes
+    ----------
+    points : numpy.ndarray
+        (N, 3) positions (x slowest, z fastest).
+    orientation : numpy.ndarray
+        (3,) theta, phi, psi of every pose.
+    feasible : numpy.ndarray
+        (N,) bool: the tension solver found tensions within the limits.
+    k_min : numpy.ndarray
+        (N,) smallest translational stiffness [N/m]; NaN where infeasible or K singular.
+    threshold : float or None
+        The criterion's threshold [N/m].
+    seconds : float
+        Wall time.
+    """
+
+    points: np.ndarray
+    orientation: np.ndarray
+    feasible: np.ndarray
+    k_min: np.ndarray
+    threshold: float | None
+    seconds: float
+
+    @property
+    def inside(self) -> np.ndarray:
+        """(N,) bool: feasible and k_min >= threshold (feasible with a finite k_min when no
+        threshold is set)."""
+        ok = self.feasible & np.isfinite(self.k_min)
+        if self.threshold is None:
+            return ok
+        return ok & (np.nan_to_num(self.k_min, nan=-np.inf) >= self.threshold)
+
+    def summary(self) -> dict[str, Any]:
+        """Counts and the range of k_min over the feasible poses."""
+        k = self.k_min[np.isfinite(self.k_min)]
+        return {
+            "poses": int(self.points.shape[0]),
+            "feasible": int(np.sum(self.feasible)),
+            "inside": int(np.sum(self.inside)),
+            "threshold": self.threshold,
+            "min_translational_stiffness": {
+                "min": float(k.min()) if k.size else None,
+                "max": float(k.max()) if k.size else None,
+                "median": float(np.median(k)) if k.size else None,
+            },
+        }
+
+
+def stiffness_map(
+    spec: RobotSpec,
+    x: np.ndarray,
+    y: np.ndarray,
+    z: np.ndarray,
+    orientation: Any = (0.0, 0.0, 0.0),
+    *,
+    EA: Any = None,
+    threshold: float | None = None,
+    stiffness: Stiffness | None = None,
+) -> StiffnessMap:
+    """The smallest translational stiffness at every position of the grid x * y * z.
+
+    Parameters
+    ----------
+    spec : RobotSpec
+        The robot.
+    x, y, z : numpy.ndarray
+        Grid coordinates [m].
+    orientation : sequence of 3 floats
+        theta, phi, psi [rad] of every pose.
+    EA : float or array-like, optional
+        Axial stiffness [N] (default: the robot file's).
+    threshold : float, optional
+        Smallest acceptable stiffness [N/m] of the workspace criterion.
+    stiffness : Stiffness, optional
+        A prepared :class:`~cdpr_sym.cables.stiffness.Stiffness` (reused; ``EA`` ignored).
+    """
+    from cdpr_sym.tension.solver import TensionSolver
+    from cdpr_sym.tension.workspace import grid_poses
+
+    if threshold is not None and not (np.isfinite(threshold) and threshold >= 0):
+        raise InputError(f"threshold: expected a number >= 0 [N/m], got {threshold}")
+    start = time.perf_counter()
+    stiff = stiffness if stiffness is not None else Stiffness(spec, EA)
+    poses = grid_poses(x, y, z, np.asarray(orientation, dtype=float).ravel())
+    result = TensionSolver(spec).solve(poses)
+    feasible = result.optimal
+    k_min = np.full(poses.shape[0], np.nan)
+    idx = np.flatnonzero(feasible)
+    if idx.size:
+        K, _, _ = stiff.matrices(poses[idx], result.tensions[idx])
+        k_min[idx] = min_translational_stiffness(K)
+    return StiffnessMap(
+        poses[:, 0:3].copy(),
+        poses[0, 3:6].copy(),
+        feasible,
+        k_min,
+        threshold,
+        time.perf_counter() - start,
+    )
+
+
+def _atomic_write(path: Path, write: Any, force: bool) -> None:
+    if path.exists() and not force:
+        raise InputError(f"{path}: exists (force replaces it)")
+    if path.is_dir():
+        raise InputError(f"{path}: is a folder, expected a file name")
+    folder = path.parent if str(path.parent) else Path(".")
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=folder, suffix=path.suffix)
+    except OSError as exc:
+        raise InputError(f"{path}: cannot write: {exc.strerror}") from None
+    os.close(fd)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except OSError as exc:
+        raise InputError(f"{path}: cannot write: {exc.strerror}") from None
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def write_csv(path: str | Path, result: StiffnessMap, *, force: bool = False) -> None:
+    """Rows ``x,y,z,feasible,k_min`` (k_min empty where undefined), written atomically."""
+
+    def write(tmp: str) -> None:
+        with open(tmp, "w", encoding="utf-8") as handle:
+            handle.write("x,y,z,feasible,k_min\n")
+            for (px, py, pz), ok, k in zip(
+                result.points, result.feasible, result.k_min, strict=True
+            ):
+                text = repr(float(k)) if np.isfinite(k) else ""
+                handle.write(f"{float(px)!r},{float(py)!r},{float(pz)!r},{int(ok)},{text}\n")
+
+    _atomic_write(Path(path), write, force)
+
+
+def plot_png(path: str | Path, result: StiffnessMap, title: str = "", *, force: bool = False):  # noqa: ANN201
+    """A scatter of the positions coloured by k_min [N/m] (grey: infeasible), written
+    atomically; a plane view when the grid has one z value."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    pts, k = result.points, result.k_min
+    good = np.isfinite(k)
+    flat = np.ptp(pts[:, 2]) == 0
+    fig = plt.figure(figsize=(7, 6))
+    ax = fig.add_subplot() if flat else fig.add_subplot(projection="3d")
+    cols = (0, 1) if flat else (0, 1, 2)
+    if np.any(~good):
+        ax.scatter(*[pts[~good, c] for c in cols], s=6, c="0.8", label="infeasible")
+    if np.any(good):
+        art = ax.scatter(*[pts[good, c] for c in cols], s=14, c=k[good], cmap="viridis")
+        fig.colorbar(art, ax=ax, label="smallest translational stiffness [N/m]")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    if not flat:
+        ax.set_zlabel("z [m]")
+    ax.set_title(title or "smallest translational stiffness")
+
+    def write(tmp: str) -> None:
+        fig.savefig(tmp, dpi=110, format="png")
+
+    try:
+        _atomic_write(Path(path), write, force)
+    finally:
+        plt.close(fig)
