@@ -1,0 +1,276 @@
+"""Stiffness on elastic cables against central differences of an independent numpy wrench,
+elastic straight cables, the robot file's [cable] keys, and `cdpr-sym stiffness`."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from cdpr_sym.cables.elastic import ElasticCables
+from cdpr_sym.cables.stiffness import Stiffness
+from cdpr_sym.cli import main
+from cdpr_sym.errors import InputError, NoSolution
+from cdpr_sym.robot import builtin_path, load_robot, parse_robot
+from verification import frames
+from verification.cable_references import stiffness_by_differences
+
+ROBOTS = ["ipanema1", "cogiro", "caroca"]
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_K_equals_central_differences_of_the_cable_wrench(robot: str) -> None:
+    spec = load_robot(robot)
+    rng = np.random.default_rng(7)
+    EA = rng.uniform(5e4, 3e5, spec.num_cables)
+    stiff = Stiffness(spec, EA)
+    for _ in range(3):
+        q = spec.home + np.concatenate([rng.uniform(-0.2, 0.2, 3), rng.uniform(-0.2, 0.2, 3)])
+        f = rng.uniform(50, 600, spec.num_cables)
+        res = stiff.at(q, f)
+        ref = stiffness_by_differences(spec, q, f, EA)
+        assert np.max(np.abs(res.K - ref)) <= 1e-6 * np.max(np.abs(ref))
+        # the elastic part in closed form: sum_i (EA_i + f_i)/l_i J_i^T J_i
+        rot = frames.rotation(q)
+        ke = np.zeros((6, 6))
+        for a, b, ea, fi in zip(spec.anchors, spec.attachments, EA, f, strict=True):
+            vec = q[0:3] + rot @ b - a
+            u = vec / np.linalg.norm(vec)
+            row = np.concatenate([u, np.cross(rot @ b, u)])
+            ke += (ea + fi) / np.linalg.norm(vec) * np.outer(row, row)
+        assert np.allclose(res.K_elastic, ke, rtol=1e-12, atol=1e-9 * np.abs(ke).max())
+        assert np.allclose(res.K_elastic + res.K_geometric, res.K, rtol=0, atol=1e-9)
+
+
+def test_compliance_and_smallest_translational_stiffness() -> None:
+    spec = load_robot("ipanema1")
+    res = Stiffness(spec, 1e5).at(spec.home + [0.3, 0.2, 0.1, 0, 0, 0.1], np.full(8, 300.0))
+    assert np.allclose(res.compliance @ res.K, np.eye(6), atol=1e-10)
+    c = res.compliance[0:3, 0:3]
+    # k(d) = 1 / d^T C d over many directions: the minimum is the reported one
+    d = np.random.default_rng(0).normal(size=(20000, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    k = 1.0 / np.einsum("ni,ij,nj->n", d, c, d)
+    assert res.min_translational_stiffness <= k.min() <= res.min_translational_stiffness * 1.001
+    d0 = res.weakest_direction
+    assert 1.0 / (d0 @ c @ d0) == pytest.approx(res.min_translational_stiffness, rel=1e-12)
+    sym = 0.5 * (res.K + res.K.T)
+    for value, vector in zip(res.eigenvalues, res.eigenvectors, strict=True):
+        assert np.allclose(sym @ vector, value * vector, atol=1e-8 * np.abs(sym).max())
+
+
+def test_slack_cable_adds_no_elastic_stiffness() -> None:
+    spec = load_robot("ipanema1")
+    f = np.full(8, 300.0)
+    f[2] = 0.0
+    res = Stiffness(spec, 1e5).at(spec.home, f)
+    ref = Stiffness(
+        spec.replace(
+            anchors=np.delete(spec.anchors, 2, 0),
+            attachments=np.delete(spec.attachments, 2, 0),
+            fmin=np.zeros(7),
+            fmax=np.full(7, 720.0),
+        ),
+        1e5,
+    )
+    assert np.allclose(res.K, ref.at(spec.home, np.delete(f, 2)).K, atol=1e-8)
+
+
+def test_elastic_lengths_tensions_and_forward_problem() -> None:
+    spec = load_robot("cogiro")
+    cables = ElasticCables(spec, EA=2e5)
+    q = spec.home + np.array([0.3, -0.2, 0.1, 0.05, -0.03, 0.1])
+    f = np.linspace(150, 700, 8)
+    l0 = cables.unstretched_lengths(q, f)
+    assert np.allclose(cables.tensions(q, l0), f, rtol=1e-12)
+    assert np.all(cables.tensions(q, l0 * 1.1) == 0)  # slack
+    # the external wrench that makes q an equilibrium under these tensions
+    from cdpr_sym.tension.problem import static_wrench, wrench_matrices
+
+    w_ext = static_wrench(spec, q)[0] - wrench_matrices(spec, q)[0] @ f
+    found = cables.forward(l0, w_ext, q0=q + np.array([0.05, -0.05, 0.05, 0.05, 0.05, -0.05]))
+    assert found.residual <= 1e-9
+    assert np.max(np.abs(found.q - q)) <= 1e-9
+    assert np.allclose(found.tensions, f, rtol=1e-7)
+    with pytest.raises(NoSolution, match="residual"):
+        cables.forward(l0 * 1.5, np.zeros(6), q0=q)  # every cable slack: nothing holds it
+
+
+def _toml(extra: str, cable_extra: str = "") -> str:
+    text = builtin_path("ipanema1").read_text()
+    text = text.replace("[limits]", extra + "\n[limits]")
+    if cable_extra:
+        marker = "attachment = [2.0, -1.5, 2.0]"
+        parts = text.split("[[cables]]")
+        parts[3] = parts[3].rstrip("\n") + "\n" + cable_extra + "\n"
+        text = "[[cables]]".join(parts)
+        del marker
+    return text
+
+
+@pytest.mark.parametrize(
+    ("extra", "cable_extra", "message"),
+    [
+        ("[cable]\nEA = -3.0", "", "f.toml: cable.EA: expected a number > 0, got -3.0"),
+        ("", "EA = 0", "f.toml: cables[3].EA: expected a number > 0, got 0"),
+        ("", 'EA = "big"', "f.toml: cables[3].EA: expected a number > 0, got a string"),
+        ('[cable]\nmodel = "elastic"', "", 'f.toml: cables[1].EA: missing: model "elastic"'),
+        ('[cable]\nmodel = "catenary"\nEA = 1e5', "", "f.toml: cables[1].mass_per_length: missing"),
+        ('[cable]\nmodel = "rope"', "", "f.toml: cable.model: expected one of"),
+        ("[cable]\nstiffness = 1", "", "f.toml: cable.stiffness: unknown key"),
+        ("", "diameter = true", "f.toml: cables[3].diameter: expected a number > 0"),
+    ],
+)
+def test_cable_keys_are_validated(extra: str, cable_extra: str, message: str) -> None:
+    with pytest.raises(InputError) as err:
+        parse_robot(_toml(extra, cable_extra), "f.toml")
+    assert str(err.value).startswith(message)
+
+
+def test_cable_defaults_and_overrides() -> None:
+    spec = parse_robot(
+        _toml(
+            '[cable]\nmodel = "elastic"\nEA = 1e5\ndiameter = 0.0015',
+            'model = "catenary"\nmass_per_length = 0.002\nEA = 2e5',
+        ),
+        "f.toml",
+    )
+    models = spec.cable_models
+    assert models.model == ("elastic",) * 2 + ("catenary",) + ("elastic",) * 5
+    assert models.EA.tolist() == [1e5, 1e5, 2e5] + [1e5] * 5
+    assert np.isnan(models.mass_per_length[0]) and models.mass_per_length[2] == 0.002
+    assert np.all(models.diameter == 0.0015)
+    assert spec.digest() != load_robot("ipanema1").digest()
+    assert load_robot("ipanema1").cable_models is None
+    assert Stiffness(spec).EA.tolist() == models.EA.tolist()
+
+
+def run(capsys, *argv: str) -> tuple[int, str, str]:
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_cli_stiffness_json(capsys) -> None:
+    code, out, err = run(capsys, "stiffness", "ipanema1", "--EA", "1e5", "--json")
+    assert code == 0, err
+    doc = json.loads(out)
+    for key in (
+        "robot",
+        "status",
+        "K",
+        "compliance",
+        "eigenvalues",
+        "eigenvectors",
+        "min_translational_stiffness",
+        "tensions",
+        "seconds",
+    ):
+        assert key in doc
+    assert doc["status"] == "ok" and doc["robot"] == "ipanema1"
+    spec = load_robot("ipanema1")
+    from cdpr_sym.tension.solver import TensionSolver
+
+    f = TensionSolver(spec).solve(spec.home).tensions[0]
+    assert np.allclose(doc["tensions"], f, rtol=1e-12)
+    ref = stiffness_by_differences(spec, spec.home, f, np.full(8, 1e5))
+    assert np.max(np.abs(np.array(doc["K"]) - ref)) <= 1e-6 * np.abs(ref).max()
+    assert np.allclose(np.array(doc["compliance"]) @ np.array(doc["K"]), np.eye(6), atol=1e-9)
+
+
+def test_cli_stiffness_given_tensions_and_errors(capsys, tmp_path) -> None:
+    code, out, _ = run(
+        capsys, "stiffness", "ipanema1", "--EA", "1e5", "--tensions", *["300"] * 8, "--json"
+    )
+    assert code == 0 and json.loads(out)["tensions"] == [300.0] * 8
+    code, _, err = run(capsys, "stiffness", "ipanema1")
+    assert code == 2 and "EA" in err and "Traceback" not in err
+    code, _, err = run(capsys, "stiffness", "ipanema1", "--EA", "1e5", "--tensions", "1", "2")
+    assert code == 2 and "--tensions: expected 8 values" in err
+    code, out, err = run(
+        capsys,
+        "stiffness",
+        "ipanema1",
+        "--EA",
+        "1e5",
+        "--q",
+        "5",
+        "0",
+        "1",
+        "0",
+        "0",
+        "0",
+        "--json",
+    )
+    assert code == 3 and json.loads(out)["status"] == "infeasible"
+    code, _, err = run(capsys, "stiffness", "ipanema1", "--EA", "1e5", "--x", "0", "1", "2")
+    assert code == 2 and "--x, --y and --z" in err
+
+
+def test_cli_stiffness_map(capsys, tmp_path) -> None:
+    csv = tmp_path / "map.csv"
+    argv = [
+        "stiffness",
+        "ipanema1",
+        "--EA",
+        "1e5",
+        "--x",
+        "-1",
+        "1",
+        "3",
+        "--y",
+        "-1",
+        "1",
+        "3",
+        "--z",
+        "1",
+        "1",
+        "1",
+        "--threshold",
+        "3e4",
+        "--out",
+        str(csv),
+        "--json",
+    ]
+    code, out, err = run(capsys, *argv)
+    assert code == 0, err
+    doc = json.loads(out)
+    assert doc["poses"] == 9 and doc["feasible"] == 9
+    rows = np.genfromtxt(csv, delimiter=",", names=True)
+    spec = load_robot("ipanema1")
+    from cdpr_sym.tension.solver import TensionSolver
+
+    for row in rows:
+        q = np.array([row["x"], row["y"], row["z"], 0, 0, 0])
+        f = TensionSolver(spec).solve(q).tensions[0]
+        taut = f > 0  # a cable at zero tension is counted slack (differences would halve it)
+        sub = spec.replace(anchors=spec.anchors[taut], attachments=spec.attachments[taut])
+        k_fd = stiffness_by_differences(sub, q, f[taut], np.full(int(taut.sum()), 1e5))
+        c = np.linalg.inv(k_fd)[0:3, 0:3]
+        k_ref = 1.0 / np.linalg.eigvalsh(0.5 * (c + c.T))[-1]
+        assert row["k_min"] == pytest.approx(k_ref, rel=1e-6)
+    assert doc["inside"] == int(np.sum(rows["k_min"] >= 3e4))
+    code, _, err = run(capsys, *argv)  # exists, no --force
+    assert code == 2 and "exists" in err
+    assert run(capsys, *argv, "--force")[0] == 0
+
+
+@pytest.mark.skipif(shutil.which("cc") is None, reason="needs a C compiler")
+def test_generated_C_equals_casadi(monkeypatch, tmp_path) -> None:
+    from cdpr_sym.cables.catenary import CatenaryCables
+    from cdpr_sym.cables.compiled import compile_cable_functions
+
+    monkeypatch.setenv("CDPR_SYM_CACHE", str(tmp_path))
+    spec = load_robot("ipanema1")
+    lib = compile_cable_functions(spec, EA=1e5, mass_per_length=0.01)
+    q = spec.home + np.array([0.2, -0.1, 0.1, 0.05, 0.0, -0.05])
+    f = np.linspace(100, 500, 8)
+    k = lib.stiffness(q, f, np.full(8, 1e5))
+    assert np.allclose(k[0], Stiffness(spec, 1e5).at(q, f).K, rtol=1e-12, atol=1e-9)
+    l0, H, V, res = lib.catenary_inverse(q, f)
+    state = CatenaryCables(spec, 1e5, 0.01).inverse(q, f)
+    assert res[0] <= 1e-9 and np.allclose(l0, state.l0, rtol=1e-13)
+    again = compile_cable_functions(spec, EA=1e5, mass_per_length=0.01)  # from the cache
+    assert again.directory == lib.directory
