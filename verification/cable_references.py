@@ -71,7 +71,10 @@ def stiffness_by_differences(
     rot = frames.rotation(q)
     c = np.asarray(q[0:3], dtype=float)
     lengths = np.array(
-        [np.linalg.norm(c + rot @ b - a) for a, b in zip(spec.anchors, spec.attachments)]
+        [
+            np.linalg.norm(c + rot @ b - a)
+            for a, b in zip(spec.anchors, spec.attachments, strict=True)
+        ]
     )
     l0 = lengths / (1.0 + np.asarray(f) / np.asarray(EA))
     K = np.zeros((6, 6))
@@ -100,8 +103,9 @@ def irvine_span(H: float, V: float, L0: float, w: float, EA: float) -> tuple[flo
 
 class LumpedCable:
     """A cable as ``segments`` axial springs (unstretched length L0 / segments each, tension
-    EA strain; a spring found compressed at the equilibrium is an error) joining lumped masses: interior nodes carry the weight w L0 /
-    segments, the two end nodes half of it (the rest rests on the supports).
+    EA strain; a spring found compressed at the equilibrium is an error) joining lumped
+    masses: interior nodes carry the weight w L0 / segments, the two end nodes half of it (the
+    rest rests on the supports).
 
     Parameters
     ----------
