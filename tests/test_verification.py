@@ -187,6 +187,48 @@ MASS_PROPERTY_FAILURES = {
     "mujoco_accelerations_moving",
 }
 
+
+class _Wrapped:
+    """A cable object under test whose method ``name`` has its result changed."""
+
+    def __init__(self, inner, name, change) -> None:  # noqa: ANN001
+        self._inner, self._name, self._change = inner, name, change
+
+    def __getattr__(self, attr: str):  # noqa: ANN204
+        value = getattr(self._inner, attr)
+        if attr != self._name:
+            return value
+        return lambda *args, **kwargs: self._change(value(*args, **kwargs))
+
+
+def _wrong_cables(change):  # noqa: ANN001, ANN202
+    """MODEL carrying cable objects under test changed by ``change(CablesUnderTest)``."""
+    import copy
+    import dataclasses
+
+    from verification.cable_checks import CablesUnderTest
+
+    def make():  # noqa: ANN202
+        clone = copy.copy(MODEL)
+        base = CablesUnderTest.build(SPEC)
+        clone.cables = dataclasses.replace(base, **change(base))
+        return clone
+
+    return make
+
+
+def _drop_geometric(result):  # noqa: ANN001, ANN202
+    import dataclasses
+
+    return dataclasses.replace(result, K=result.K_elastic, K_geometric=0 * result.K_geometric)
+
+
+def _shift_pose(state):  # noqa: ANN001, ANN202
+    import dataclasses
+
+    return dataclasses.replace(state, q=state.q + 1e-6)
+
+
 PERTURBATIONS = {
     "inertia 1% off": (
         lambda: CdprModel(SPEC.replace(inertia=SPEC.inertia * 1.01)),
@@ -254,6 +296,24 @@ PERTURBATIONS = {
     "lengths 1 mm off": (
         lambda: perturbed_model(MODEL, "lengths", lambda lengths: lengths + 1e-3),
         {"sympy_lengths", "mujoco_lengths"},
+    ),
+    "stiffness without its geometric part": (
+        _wrong_cables(lambda c: {"stiffness": _Wrapped(c.stiffness, "at", _drop_geometric)}),
+        {"cables_ideal_geometric_stiffness", "cables_elastic_stiffness"},
+    ),
+    "elastic forward problem with EA 1% off": (
+        _wrong_cables(lambda c: {"elastic": type(c.elastic)(SPEC, 1.01 * c.EA)}),
+        {"cables_elastic_forward"},
+    ),
+    "catenary with its weight 1% off": (
+        _wrong_cables(
+            lambda c: {"catenary": type(c.catenary)(SPEC, c.EA, 1.01 * c.mass_per_length)}
+        ),
+        {"cables_catenary_closed_form"},
+    ),
+    "catenary forward pose 1e-6 off": (
+        _wrong_cables(lambda c: {"catenary": _Wrapped(c.catenary, "forward", _shift_pose)}),
+        {"cables_catenary_forward"},
     ),
 }
 

@@ -22,6 +22,7 @@ from verification import frames
 __all__ = [
     "LumpedCable",
     "elastic_wrench",
+    "geometric_stiffness_by_differences",
     "irvine_span",
     "rodrigues",
     "stiffness_by_differences",
@@ -83,6 +84,33 @@ def stiffness_by_differences(
         dx[j] = step
         plus = elastic_wrench(spec, c + dx[0:3], rodrigues(dx[3:6]) @ rot, l0, EA)
         minus = elastic_wrench(spec, c - dx[0:3], rodrigues(-dx[3:6]) @ rot, l0, EA)
+        K[:, j] = -(plus - minus) / (2 * step)
+    return K
+
+
+def geometric_stiffness_by_differences(
+    spec: object, q: np.ndarray, f: np.ndarray, step: float = 1e-6
+) -> np.ndarray:
+    """-dw/dx of rigid cables at fixed tensions f (the ideal cables' geometric stiffness) by
+    central differences, x applied as for :func:`stiffness_by_differences`."""
+    rot = frames.rotation(q)
+    c = np.asarray(q[0:3], dtype=float)
+
+    def wrench(position: np.ndarray, orientation: np.ndarray) -> np.ndarray:
+        total = np.zeros(6)
+        for a, b, fi in zip(spec.anchors, spec.attachments, f, strict=True):
+            arm = orientation @ b
+            vec = position + arm - a
+            force = -fi * vec / np.linalg.norm(vec)
+            total += np.concatenate([force, np.cross(arm, force)])
+        return total
+
+    K = np.zeros((6, 6))
+    for j in range(6):
+        dx = np.zeros(6)
+        dx[j] = step
+        plus = wrench(c + dx[0:3], rodrigues(dx[3:6]) @ rot)
+        minus = wrench(c - dx[0:3], rodrigues(-dx[3:6]) @ rot)
         K[:, j] = -(plus - minus) / (2 * step)
     return K
 

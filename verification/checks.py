@@ -23,9 +23,9 @@ from typing import Any
 
 import numpy as np
 
-from verification import identities, mujoco_model, pinocchio_model, sympy_model
+from verification import cable_checks, identities, mujoco_model, pinocchio_model, sympy_model
 
-REFERENCES = ("sympy", "pinocchio", "mujoco", "finite-differences", "identity")
+REFERENCES = ("sympy", "pinocchio", "mujoco", "finite-differences", "identity", "closed-form")
 
 #: Relative tolerance of quantities that both sides compute exactly (up to rounding).
 EXACT = 1e-9
@@ -513,6 +513,42 @@ CHECKS: list[CheckDefinition] = [
         INTEGRATION,
         "T + V drift over an RK4 run of free motion, relative to max T",
         _energy,
+    ),
+    # -- Cable models (issue 15; verification/cable_checks.py) -------------------------------
+    _define(
+        "cables_ideal_geometric_stiffness",
+        "finite-differences",
+        DIFFERENCES,
+        "ideal cables: K_geometric vs central differences of the wrench at fixed tensions",
+        cable_checks.ideal_geometric_stiffness,
+    ),
+    _define(
+        "cables_elastic_stiffness",
+        "finite-differences",
+        DIFFERENCES,
+        "elastic cables: K vs central differences of the wrench at fixed unstretched lengths",
+        cable_checks.elastic_stiffness,
+    ),
+    _define(
+        "cables_elastic_forward",
+        "identity",
+        EXACT,
+        "elastic cables: static forward problem recovers a pose built as an equilibrium [m, rad]",
+        cable_checks.elastic_forward,
+    ),
+    _define(
+        "cables_catenary_closed_form",
+        "closed-form",
+        EXACT,
+        "catenary inverse vs the closed-form Irvine equations in mpmath (span and tension)",
+        cable_checks.catenary_closed_form,
+    ),
+    _define(
+        "cables_catenary_forward",
+        "identity",
+        EXACT,
+        "catenary forward problem recovers a pose built as an equilibrium; numpy equilibrium",
+        cable_checks.catenary_forward,
     ),
 ]
 

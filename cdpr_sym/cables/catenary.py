@@ -400,19 +400,32 @@ class CatenaryCables:
         self, name: str, rootfinder: ca.Function, u0: np.ndarray, params: np.ndarray
     ) -> tuple[np.ndarray, float]:
         """The rootfinder from u0 (not for the forward problem, where full Newton steps may
-        jump to a far equilibrium), then damped Newton from u0 if it missed the tolerance."""
+        jump to a far equilibrium), then damped Newton with limited steps from u0 if it
+        missed the tolerance or reached a non-physical root (H <= 0 or L0 <= 0: the
+        equations have mirrored roots). A non-physical result has an infinite residual."""
+        m = self.spec.num_cables
+        positive = (
+            np.r_[0:m, 2 * m : 3 * m] if name == "equilibrium_residuals" else np.r_[6 : 6 + m]
+        )
+
+        def check(u: np.ndarray) -> float:
+            if not np.all(u[positive] > 0):
+                return float("inf")
+            return _max_abs(self.functions[name](u, params))
+
         residual = np.inf
         if name != "forward_residuals":
             u = np.array(rootfinder(u0, params)).ravel()
-            residual = _max_abs(self.functions[name](u, params))
+            residual = check(u)
         if not residual <= RESIDUAL_TOL:
             if name not in self._jacobians:
                 self._jacobians[name] = newton.jacobian_function(self.functions[name])
             limit = np.full(u0.size, np.inf)
+            limit[positive] = 0.25 * np.abs(u0[positive])
             if name == "forward_residuals":
                 limit[0:6] = POSE_STEP
-            u, residual = newton.solve(self._jacobians[name], u0, params, tol=1e-15, max_step=limit)
-            residual = _max_abs(self.functions[name](u, params))
+            u, _ = newton.solve(self._jacobians[name], u0, params, tol=1e-15, max_step=limit)
+            residual = check(u)
         return u, residual
 
     def _elastic(self) -> Any:

@@ -129,7 +129,20 @@ class ElasticCables:
                 "error_on_fail": False,
             },
         )
-        self._equations = newton.jacobian_function(equations)
+        # the same equations with the slack kink smoothed over a stretch eps (a homotopy
+        # parameter): f = EA (x + sqrt(x^2 + eps^2)) / (2 l0), x = l - l0, exact at eps = 0
+        eps = ca.SX.sym("eps")
+        stretch = ca.vertcat(*[ca.norm_2(v) for v in geometry.cable_vectors(q, spec)]) - l0
+        smooth_f = ea * 0.5 * (stretch + ca.sqrt(stretch**2 + eps**2)) / l0
+        smooth = ca.SX.zeros(6)
+        for i, (vec, arm) in enumerate(
+            zip(geometry.cable_vectors(q, spec), geometry.arms(q, spec), strict=True)
+        ):
+            smooth += geometry.point_wrench(-smooth_f[i] * vec / ca.norm_2(vec), arm)
+        smooth_residual = (smooth + geometry.gravity_wrench(q, spec) + w_ext) / scale
+        self._equations = newton.jacobian_function(
+            ca.Function("smoothed", [q, ca.vertcat(params, eps)], [smooth_residual])
+        )
         q0 = ca.MX.sym("q0", 6)
         mx = {"l0": ca.MX.sym("l0", m), "EA": ca.MX.sym("EA", m), "w_ext": ca.MX.sym("w_ext", 6)}
         mx_scale = ca.MX.sym("scale")
@@ -227,10 +240,21 @@ class ElasticCables:
         scale = self.force_scale(w)
         # Damped Newton with limited steps stays in the start's basin; the plain rootfinder
         # (functions["forward"], for generated code) may jump to a far equilibrium.
+        # A homotopy on the smoothing of the slack kink: cables slack at the start still pull
+        # a little, which keeps Newton's direction useful; the last stage is exact (eps = 0).
         params = np.concatenate([l0, self.EA, w, [scale]])
-        q, _ = newton.solve(
-            self._equations, start, params, tol=1e-14, max_step=np.full(6, POSE_STEP)
-        )
+        q = start
+        # eps from 1 % of the stretch under the force scale (a slack cable then pulls with
+        # about 0.5 % of the weight) down to zero, a decade per stage
+        stretch = float(np.mean(l0)) * scale / float(np.mean(self.EA))
+        for eps in [*(stretch * 10.0 ** -np.arange(2, 15)), 0.0]:
+            q, _ = newton.solve(
+                self._equations,
+                q,
+                np.append(params, eps),
+                tol=1e-14,
+                max_step=np.full(6, POSE_STEP),
+            )
         res, scale = self.residual(q, l0, w)
         if not res <= tol:
             raise NoSolution(
