@@ -42,7 +42,7 @@ from cdpr_sym.timing import best_time
 
 #: (robot, EA [N], mass per length [kg/m]): IPAnema 1 with 1.5 mm Dyneema (about 1.5 g/m,
 #: EA fitted in derivations/ipanema_compliance.py); CoGiRo with a heavier 4 mm cable.
-ROBOTS = (("ipanema1", 1.0e5, 0.0015), ("cogiro", 3.0e5, 0.01))
+ROBOTS = (("ipanema1", 9.34e4, 0.0015), ("cogiro", 3.0e5, 0.01))
 
 
 def poses(spec, n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:  # noqa: ANN001

@@ -274,3 +274,37 @@ def test_generated_C_equals_casadi(monkeypatch, tmp_path) -> None:
     assert res[0] <= 1e-9 and np.allclose(l0, state.l0, rtol=1e-13)
     again = compile_cable_functions(spec, EA=1e5, mass_per_length=0.01)  # from the cache
     assert again.directory == lib.directory
+
+
+def test_ipanema_compliance_script_fits_EA_and_prints_the_model() -> None:
+    """derivations/ipanema_compliance.py: the printed EA minimises its least-squares cost and
+    its compliances are those of the independent finite-difference stiffness."""
+    import importlib.util
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parent.parent / "derivations" / "ipanema_compliance.py"
+    spec_ = importlib.util.spec_from_file_location("ipanema_compliance", path)
+    mod = importlib.util.module_from_spec(spec_)
+    spec_.loader.exec_module(mod)
+    ea, poses, tensions, c = mod.fit()
+    robot = load_robot("ipanema1").replace(mass=mod.LOAD, com=np.zeros(3))
+    for q, f, ci in zip(poses, tensions, c, strict=True):
+        taut = f > 0
+        sub = robot.replace(anchors=robot.anchors[taut], attachments=robot.attachments[taut])
+        k = stiffness_by_differences(sub, q, f[taut], np.full(int(taut.sum()), ea))
+        assert np.allclose(1e6 * np.diag(np.linalg.inv(k))[0:3], ci, rtol=1e-6)
+    target = np.array([v for pair in mod.MEASURED.values() for v in pair])
+    stiff = Stiffness(robot, 1e5)
+
+    def cost(value: float) -> float:
+        cc = mod.compliances(stiff, poses, tensions, value)
+        model = np.array([g(cc[:, j]) for j in range(3) for g in (np.min, np.max)])
+        return float(np.sum(((model - target) / target) ** 2))
+
+    assert cost(ea) <= min(cost(1.02 * ea), cost(ea / 1.02))
+    out = subprocess.run(
+        [sys.executable, str(path)], capture_output=True, text=True, timeout=120, check=True
+    ).stdout
+    assert f"Fitted EA = {ea:.4g} N" in out and "assumed" in out
