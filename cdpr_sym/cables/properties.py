@@ -27,13 +27,11 @@ def per_cable(value: Any, m: int, name: str) -> np.ndarray:
         Wrong count, or a value that is not finite and > 0 (the message names ``name``).
     """
     arr = np.asarray(value, dtype=float).ravel()
-    if arr.size == 1:
-        arr = np.full(m, float(arr[0]))
-    if arr.size != m:
+    if arr.size not in (1, m):
         raise InputError(f"{name}: expected 1 or {m} values (one per cable), got {arr.size}")
     if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
         raise InputError(f"{name}: expected numbers > 0, got {arr.tolist()}")
-    return arr
+    return np.full(m, float(arr[0])) if arr.size == 1 else arr
 
 
 def _from_spec(spec: RobotSpec, key: str, unit: str, value: Any) -> np.ndarray:
