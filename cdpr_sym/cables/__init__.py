@@ -24,7 +24,6 @@ _EXPORTS = {
     "StaticEquilibrium": "elastic",
     "Stiffness": "stiffness",
     "StiffnessResult": "stiffness",
-    "stiffness_map": "stiffness_map",
     "CatenaryCables": "catenary",
     "axial_stiffness": "properties",
     "mass_per_length": "properties",
