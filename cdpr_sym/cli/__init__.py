@@ -29,6 +29,7 @@ COMMAND_MODULES = [
     "hinf_cmd",
     "simulate_cmd",
     "report_cmd",
+    "sweep_cmd",
 ]
 
 

@@ -252,7 +252,13 @@ def _hinf(opts: dict) -> Outcome:
     from cdpr_sym.robust.design import check_design
 
     design = check_design(
-        opts["k1"], opts["k2"], opts["kappa"], opts["rho2"], opts["Q"], P=opts["P"], rtol=opts["rtol"]
+        opts["k1"],
+        opts["k2"],
+        opts["kappa"],
+        opts["rho2"],
+        opts["Q"],
+        P=opts["P"],
+        rtol=opts["rtol"],
     )
     metrics = _flatten(design.to_dict())
     if design.holds:
@@ -278,4 +284,3 @@ def _tuple(value: Any) -> tuple | None:
 def reset_cache() -> None:
     """Empty this process's cache (tests)."""
     _CACHE.clear()
-

@@ -1,0 +1,251 @@
+"""The summary of a results folder: counts, per-metric quantiles, figures and summary.md.
+
+Everything is computed from the Parquet dataset alone (its rows and the study stored in its
+metadata), so ``sweep --summarize DIR`` redraws it without the study file or a cluster.
+Quantiles are over the ``ok`` rows; a vector metric is summarised per component
+(``rms_error[z]`` for a pose's coordinates, else ``tensions[3]``, components from 1).
+Figures: per metric the empirical CDF (one line per component); per numeric grid parameter
+and metric, the median against the parameter with the 5-95 % band where a grid point has
+several samples.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cdpr_sym.sweep.results import read_results, write_text_atomic
+from cdpr_sym.sweep.tasks import METRICS
+
+__all__ = ["QUANTILES", "metric_series", "summarize"]
+
+QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
+POSE_NAMES = ("x", "y", "z", "theta", "phi", "psi")
+FIGURES = "figures"
+
+
+def metric_series(table: Any, task: str) -> dict[str, list[tuple[str, np.ndarray]]]:
+    """Per numeric metric, its (label, values over all rows) components; NaN where missing.
+
+    Booleans are left out (see :func:`summarize`'s ``fractions``).
+    """
+    out: dict[str, list[tuple[str, np.ndarray]]] = {}
+    for name, kind in METRICS[task].items():
+        values = table.column(name).to_pylist()
+        if kind in ("float", "int"):
+            arr = np.array([np.nan if v is None else float(v) for v in values])
+            out[name] = [(name, arr)]
+        elif kind == "list":
+            width = max((len(v) for v in values if v is not None), default=0)
+            if width == 0:
+                continue
+            arr = np.full((len(values), width), np.nan)
+            for k, v in enumerate(values):
+                if v is not None and len(v) == width:
+                    arr[k] = v
+            labels = POSE_NAMES if width == 6 and name != "tensions" else range(1, width + 1)
+            out[name] = [(f"{name}[{lab}]", arr[:, j]) for j, lab in enumerate(labels)]
+    return out
+
+
+def _quantiles(values: np.ndarray) -> dict[str, Any]:
+    v = values[np.isfinite(values)]
+    if v.size == 0:
+        return {"n": 0}
+    qs = np.quantile(v, QUANTILES)
+    doc = {"n": int(v.size), "min": float(v.min())}
+    doc.update(
+        {f"q{int(round(100 * q)):02d}": float(x) for q, x in zip(QUANTILES, qs, strict=True)}
+    )
+    doc.update({"max": float(v.max()), "mean": float(v.mean())})
+    return doc
+
+
+def summarize(folder: str | Path, *, figures: bool = True) -> dict[str, Any]:
+    """Write ``summary.md`` (and the figures) into ``folder``; returns the JSON document.
+
+    Parameters
+    ----------
+    folder : str or pathlib.Path
+        A results folder (:mod:`cdpr_sym.sweep.results`).
+    figures : bool
+        Draw the figures (``figures/*.png``).
+    """
+    folder = Path(folder)
+    table, meta = read_results(folder)
+    task = meta["task"]
+    status = np.array(table.column("status").to_pylist())
+    counts = {s: int(np.sum(status == s)) for s in ("ok", "no", "error")}
+    counts["missing"] = int(meta["runs"]) - len(status)
+    ok = status == "ok"
+    series = metric_series(table, task)
+    quantiles = {lab: _quantiles(v[ok]) for comps in series.values() for lab, v in comps}
+    fractions = {}
+    for name, kind in METRICS[task].items():
+        if kind == "bool":
+            vals = [v for v in table.column(name).to_pylist() if v is not None]
+            fractions[name] = float(np.mean(vals)) if vals else None
+    seconds = [s for s in table.column("seconds").to_pylist() if s is not None]
+    files = []
+    if figures:
+        files = [str(p.relative_to(folder)) for p in _figures(folder, table, meta, series, ok)]
+    doc = {
+        "status": "ok" if counts["missing"] == 0 else "incomplete",
+        "study": meta["source"],
+        "task": task,
+        "robot": meta["robot"],
+        "runs": int(meta["runs"]),
+        "counts": counts,
+        "seconds": {"runs": float(sum(seconds))},
+        "quantiles": quantiles,
+        "fractions": fractions,
+        "errors": _first_messages(table, "error"),
+        "files": ["summary.md", *files],
+    }
+    write_text_atomic(folder / "summary.md", _markdown(doc, meta))
+    return doc
+
+
+def _first_messages(table: Any, which: str, limit: int = 5) -> list[dict[str, Any]]:
+    seen: dict[str, int] = {}
+    for run, st, msg in zip(
+        table.column("run").to_pylist(),
+        table.column("status").to_pylist(),
+        table.column("message").to_pylist(),
+        strict=True,
+    ):
+        if st == which and msg not in seen and len(seen) < limit:
+            seen[msg] = run
+    return [{"run": r, "message": m} for m, r in seen.items()]
+
+
+def _markdown(doc: dict[str, Any], meta: dict[str, Any]) -> str:
+    c = doc["counts"]
+    lines = [
+        f"# Sweep: {meta['task']} study {meta['source']}",
+        "",
+        meta.get("description") or "",
+        "",
+        f"- robot: {meta['robot'] or '(none)'}; runs: {doc['runs']} "
+        f"({meta['samples']} samples per grid point, seed {meta['seed']})",
+        f"- ok {c['ok']}, no {c['no']}, error {c['error']}, missing {c['missing']}",
+        f"- run time (sum of the runs' own times): {doc['seconds']['runs']:.3f} s",
+        f"- study digest: `{meta['digest'][:16]}`",
+        "",
+        "## Parameters",
+        "",
+    ]
+    for p in meta["parameters"]:
+        if "grid" in p:
+            lines.append(f"- `{p['name']}`: grid {p['grid']}")
+        else:
+            lines.append(f"- `{p['name']}`: {p['distribution']} {p['args']}, bounds {p['bounds']}")
+    if not meta["parameters"]:
+        lines.append("- none")
+    lines += [
+        "",
+        "## Metrics (ok runs)",
+        "",
+        "| metric | n | min | 5 % | 25 % | median | 75 % | 95 % | max |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for label, q in doc["quantiles"].items():
+        if q["n"] == 0:
+            lines.append(f"| {label} | 0 | | | | | | | |")
+            continue
+        cells = [q[k] for k in ("min", "q05", "q25", "q50", "q75", "q95", "max")]
+        lines.append(f"| {label} | {q['n']} | " + " | ".join(f"{x:.4g}" for x in cells) + " |")
+    if doc["fractions"]:
+        lines += ["", "| flag | fraction true |", "|---|---|"]
+        for name, frac in doc["fractions"].items():
+            lines.append(f"| {name} | {'' if frac is None else f'{frac:.4g}'} |")
+    if doc["errors"]:
+        lines += ["", "## Errors (first distinct messages)", ""]
+        lines += [f"- run {e['run']}: {e['message']}" for e in doc["errors"]]
+    figs = [f for f in doc["files"] if f.startswith(FIGURES)]
+    if figs:
+        lines += ["", "## Figures", ""]
+        lines += [f"![{Path(f).stem}]({f})" for f in figs]
+    return "\n".join(lines) + "\n"
+
+
+def _figures(folder: Path, table, meta, series, ok) -> list[Path]:
+    from matplotlib.figure import Figure  # no pyplot: no global backend or figure state
+
+    out_dir = folder / FIGURES
+    out_dir.mkdir(exist_ok=True)
+    paths = []
+    for name, comps in series.items():
+        finite = [(lab, v[ok & np.isfinite(v)]) for lab, v in comps]
+        finite = [(lab, v) for lab, v in finite if v.size]
+        if not finite:
+            continue
+        fig = Figure(figsize=(6, 4))
+        ax = fig.add_subplot()
+        for lab, v in finite:
+            xs = np.sort(v)
+            ax.step(xs, np.arange(1, xs.size + 1) / xs.size, where="post", label=lab)
+        ax.set_xlabel(name)
+        ax.set_ylabel("fraction of ok runs")
+        ax.set_title(f"CDF of {name}")
+        ax.grid(True, alpha=0.3)
+        if len(finite) > 1:
+            ax.legend(fontsize=7)
+        paths.append(_save(fig, out_dir / f"cdf_{_slug(name)}.png"))
+    for p in meta["parameters"]:
+        if "grid" not in p or len(p["grid"]) < 2 or p["kind"] not in ("float", "int"):
+            continue
+        x = np.array([np.nan if v is None else float(v) for v in table.column(p["name"])])
+        for name, comps in series.items():
+            path = _against(out_dir, p["name"], name, x, comps, ok, p["grid"])
+            if path is not None:
+                paths.append(path)
+    return paths
+
+
+def _against(out_dir, pname, name, x, comps, ok, grid) -> Path | None:
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(6, 4))
+    ax = fig.add_subplot()
+    drawn = False
+    for lab, v in comps:
+        pts = np.array(sorted(grid), dtype=float)
+        med, lo, hi, n = [], [], [], []
+        for g in pts:
+            sel = ok & (x == g) & np.isfinite(v)
+            n.append(int(sel.sum()))
+            vals = v[sel]
+            med.append(np.median(vals) if vals.size else np.nan)
+            lo.append(np.quantile(vals, 0.05) if vals.size else np.nan)
+            hi.append(np.quantile(vals, 0.95) if vals.size else np.nan)
+        if not np.any(np.isfinite(med)):
+            continue
+        drawn = True
+        (line,) = ax.plot(pts, med, marker="o", label=lab)
+        if max(n) > 1:
+            ax.fill_between(pts, lo, hi, color=line.get_color(), alpha=0.2)
+    if not drawn:
+        return None
+    ax.set_xlabel(pname)
+    ax.set_ylabel(f"{name} (median, 5-95 % band)")
+    ax.set_title(f"{name} against {pname}")
+    ax.grid(True, alpha=0.3)
+    if len(comps) > 1:
+        ax.legend(fontsize=7)
+    return _save(fig, out_dir / f"{_slug(name)}_vs_{_slug(pname)}.png")
+
+
+def _save(fig, path: Path) -> Path:
+    tmp = path.with_name(f".{path.stem}.tmp.png")
+    fig.tight_layout()
+    fig.savefig(tmp, dpi=90)
+    tmp.replace(path)
+    return path
+
+
+def _slug(name: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_]+", "_", name)

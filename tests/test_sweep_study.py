@@ -1,0 +1,201 @@
+"""Study files: validation (exit 2 with file and key path), run counts, deterministic plans."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from cdpr_sym.cli import main
+from cdpr_sym.errors import InputError
+from cdpr_sym.sweep.sampling import plan_run
+from cdpr_sym.sweep.study import load_study, parse_study
+
+GOOD = """
+task = "simulate"
+robot = "ipanema1"
+samples = 3
+seed = 7
+[options]
+controller = "pd"
+duration = 0.5
+[parameters.mismatch]
+values = [0.0, 0.1]
+[parameters.k1]
+linspace = [0.5, 0.7, 3]
+[parameters.mass_scale]
+normal = [1.0, 0.05]
+min = 0.9
+[parameters.noise]
+uniform = [0.0, 1e-3]
+"""
+
+# (file text, the key path the message must name)
+BAD = [
+    ('robot = "ipanema1"', "task"),
+    ('task = "fly"\nrobot = "ipanema1"', "task"),
+    ('task = "tension"', "robot"),
+    ('task = "tension"\nrobot = "nosuchrobot"', "robot"),
+    ('task = "hinf"\nrobot = "ipanema1"', "robot"),
+    ('task = "tension"\nrobot = "ipanema1"\ncolour = 1', "colour"),
+    ('task = "tension"\nrobot = "ipanema1"\nsamples = 0', "samples"),
+    ('task = "tension"\nrobot = "ipanema1"\nsamples = 2.5', "samples"),
+    ('task = "tension"\nrobot = "ipanema1"\nseed = -1', "seed"),
+    ('task = "tension"\nrobot = "ipanema1"\nseed = "a"', "seed"),
+    ('task = "tension"\nrobot = "ipanema1"\n[options]\nobjectiv = "midpoint"', "options.objectiv"),
+    ('task = "tension"\nrobot = "ipanema1"\n[options]\nobjective = "max"', "options.objective"),
+    ('task = "tension"\nrobot = "ipanema1"\n[options]\nq = [0, 0, 1]', "options.q"),
+    ('task = "simulate"\nrobot = "ipanema1"\n[options]\ndt = -1.0', "options.dt"),
+    ('task = "simulate"\nrobot = "ipanema1"\n[options]\nwinch = 1', "options.winch"),
+    ('task = "simulate"\nrobot = "ipanema1"\n[options]\nwinch = true', "options.winch"),
+    ('task = "workspace"\nrobot = "ipanema1"', "options.x"),
+    (
+        'task = "workspace"\nrobot = "ipanema1"\n[options]\nx = [1, 0, 3]\ny = [0, 0, 1]\n'
+        "z = [1, 1, 1]",
+        "options.x",
+    ),
+    ('task = "tension"\nrobot = "ipanema1"\n[parameters.zz]\nvalues = [1.0]', "parameters.zz"),
+    ('task = "tension"\nrobot = "ipanema1"\n[parameters.z]\nmin = 1.0', "parameters.z"),
+    (
+        'task = "tension"\nrobot = "ipanema1"\n[parameters.z]\nvalues = [1.0]\nnormal = [1, 2]',
+        "parameters.z",
+    ),
+    ('task = "tension"\nrobot = "ipanema1"\n[parameters.z]\nnormal = [1.0, 0.0]', "normal[2]"),
+    ('task = "tension"\nrobot = "ipanema1"\n[parameters.z]\nnormal = [1.0]', "normal"),
+    ('task = "tension"\nrobot = "ipanema1"\n[parameters.z]\nuniform = [2.0, 1.0]', "uniform"),
+    ('task = "tension"\nrobot = "ipanema1"\n[parameters.z]\nlognormal = [0, -1]', "lognormal[2]"),
+    ('task = "tension"\nrobot = "ipanema1"\n[parameters.z]\nlinspace = [0, 1, 0]', "linspace[3]"),
+    ('task = "tension"\nrobot = "ipanema1"\n[parameters.z]\nlinspace = [0, 1]', "linspace"),
+    ('task = "tension"\nrobot = "ipanema1"\n[parameters.z]\nvalues = []', "values"),
+    ('task = "tension"\nrobot = "ipanema1"\n[parameters.z]\nvalues = [1, "a"]', "values[2]"),
+    ('task = "tension"\nrobot = "ipanema1"\n[parameters.z]\nvalues = [1.0, 1.0]', "values"),
+    (
+        'task = "tension"\nrobot = "ipanema1"\n[parameters.mass_scale]\nvalues = [1.0, -0.5]',
+        "values[2]",
+    ),
+    (
+        'task = "tension"\nrobot = "ipanema1"\n[parameters.mass_scale]\nuniform = [-1.0, 1.0]',
+        "uniform[1]",
+    ),
+    (
+        'task = "tension"\nrobot = "ipanema1"\n[parameters.mass_scale]\nnormal = [1, 0.1]\n'
+        "min = 2.0\nmax = 1.0",
+        "parameters.mass_scale.max",
+    ),
+    (
+        'task = "tension"\nrobot = "ipanema1"\n[parameters.objective]\nnormal = [1, 0.1]',
+        "parameters.objective.normal",
+    ),
+    (
+        'task = "simulate"\nrobot = "ipanema1"\n[parameters.neurons]\nuniform = [1, 9]',
+        "parameters.neurons.uniform",
+    ),
+    (
+        'task = "simulate"\nrobot = "ipanema1"\n[parameters.controller]\nvalues = ["rnac", "x"]',
+        "values[2]",
+    ),
+    (
+        'task = "simulate"\nrobot = "ipanema1"\n[options]\nnoise = 0.1\n[parameters.noise]\n'
+        "values = [0.0]",
+        "parameters.noise",
+    ),
+    (
+        'task = "tension"\nrobot = "ipanema1"\n[parameters.winch_radius]\nvalues = [0.1]',
+        "parameters.winch_radius",
+    ),
+    ('task = "hinf"\n[parameters.mass_scale]\nvalues = [1.0]', "parameters.mass_scale"),
+    ('task = "tension"\nrobot = "ipanema1"\nparameters = 3', "parameters"),
+    ('task = "tension"\nrobot = "ipanema1"\n[parameters]\nz = 1.0', "parameters.z"),
+    ('task = "tension"\nrobot = "ipanema1"\noptions = [1]', "options"),
+    ('task = "tension"\nrobot = "ipanema1"\n[[cables]]', "cables"),
+    ("task = ", "not valid TOML"),
+]
+
+
+@pytest.mark.parametrize(("text", "key"), BAD, ids=[f"bad{k}" for k in range(len(BAD))])
+def test_bad_study_is_exit_2_with_file_and_key(tmp_path, capsys, text, key):
+    path = tmp_path / "study.toml"
+    path.write_text(text + "\n", encoding="utf-8")
+    status = main(["sweep", str(path), "--dry-run"])
+    err = capsys.readouterr().err
+    assert status == 2
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert str(path) in err
+    assert key in err
+
+
+def test_bad_kinds_count():
+    """The issue asks for at least 20 kinds of bad study files."""
+    assert len(BAD) >= 20
+
+
+def test_run_count_and_grid_order(tmp_path):
+    study = parse_study(GOOD, "good.toml")
+    assert study.runs == 2 * 3 * 3
+    assert study.options["controller"] == "pd" and study.options["duration"] == 0.5
+    assert "mismatch" not in study.options and study.options["k2"] == 1.6
+    # run i = grid point i // 3, sample i % 3; the first grid parameter varies slowest
+    expected_grid = [(m, k) for m in (0.0, 0.1) for k in (0.5, 0.6, 0.7)]
+    for i in range(study.runs):
+        v = plan_run(study, i).values
+        assert list(v) == ["mismatch", "k1", "mass_scale", "noise"]
+        m, k = expected_grid[i // 3]
+        assert v["mismatch"] == m and v["k1"] == pytest.approx(k, abs=1e-15)
+
+
+def test_draws_are_the_seed_sequence_of_the_sample():
+    """Draws come from SeedSequence(seed, spawn_key=(sample, 0)), in file order, the same at
+    every grid point (common random numbers), clipped to min."""
+    study = parse_study(GOOD, "good.toml")
+    for i in range(study.runs):
+        s = i % 3
+        rng = np.random.default_rng(np.random.SeedSequence(7, spawn_key=(s, 0)))
+        mass = max(rng.normal(1.0, 0.05), 0.9)
+        noise = rng.uniform(0.0, 1e-3)
+        v = plan_run(study, i).values
+        assert v["mass_scale"] == mass and v["noise"] == noise
+    seeds = {plan_run(study, i).task_seed for i in range(3)}
+    assert len(seeds) == 3
+    assert plan_run(study, 4).task_seed == plan_run(study, 1).task_seed
+
+
+def test_relative_robot_path_and_dry_run_json(tmp_path, capsys):
+    from cdpr_sym.robot import builtin_path
+
+    (tmp_path / "robots").mkdir()
+    robot = tmp_path / "robots" / "mine.toml"
+    robot.write_text(builtin_path("ipanema2").read_text(encoding="utf-8"), encoding="utf-8")
+    study = tmp_path / "s.toml"
+    study.write_text(
+        'task = "tension"\nrobot = "robots/mine.toml"\nsamples = 2\n'
+        "[parameters.z]\nlinspace = [0.5, 1.0, 3]\n",
+        encoding="utf-8",
+    )
+    assert load_study(study).robot.name == "ipanema2"
+    assert main(["sweep", str(study), "--dry-run", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["runs"] == 6 and doc["grid_points"] == 3 and doc["samples"] == 2
+    assert [r["z"] for r in doc["first_runs"]] == [0.5, 0.5, 0.75, 0.75, 1.0]
+
+
+def test_shipped_studies_are_valid():
+    from pathlib import Path
+
+    folder = Path(__file__).resolve().parent.parent / "studies"
+    files = sorted(folder.glob("*.toml"))
+    assert len(files) >= 4
+    tasks = {load_study(f).task for f in files}
+    assert tasks == {"simulate", "workspace", "tension", "hinf"}
+
+
+def test_cli_argument_errors(tmp_path, capsys):
+    path = tmp_path / "s.toml"
+    path.write_text('task = "hinf"\n', encoding="utf-8")
+    assert main(["sweep", str(path)]) == 2  # no --out
+    assert "--out" in capsys.readouterr().err
+    assert main(["sweep", str(path), "--out", str(tmp_path / "o"), "--resume", "--force"]) == 2
+    assert main(["sweep", "--summarize", str(tmp_path / "nothing")]) == 2
+    assert "no sweep results" in capsys.readouterr().err
+    with pytest.raises(InputError, match="no such study file"):
+        load_study(tmp_path / "missing.toml")
