@@ -1,0 +1,230 @@
+"""The runs of a study against the library called directly (no engine)."""
+
+from __future__ import annotations
+
+import shutil
+
+import numpy as np
+import pytest
+
+from cdpr_sym.robot import load_robot
+from cdpr_sym.sweep.perturb import perturb_robot
+from cdpr_sym.sweep.sampling import plan_run
+from cdpr_sym.sweep.study import parse_study
+from cdpr_sym.sweep.tasks import METRICS, reset_cache, run_one
+
+needs_cc = pytest.mark.skipif(
+    shutil.which("cc") is None and shutil.which("gcc") is None, reason="no C compiler"
+)
+
+
+@pytest.fixture(autouse=True)
+def _own_cache(tmp_path_factory, monkeypatch):
+    monkeypatch.setenv("CDPR_SYM_CACHE", str(tmp_path_factory.getbasetemp() / "cc-cache"))
+    reset_cache()
+    yield
+    reset_cache()
+
+
+def test_perturbation_moves_every_point_by_the_size():
+    spec = load_robot("ipanema1")
+    values = {"anchor_offset": 0.01, "attachment_offset": 0.002, "com_offset": 0.003}
+    new = perturb_robot(spec, values | {"mass_scale": 1.1, "inertia_scale": 0.9}, 5, 2, "t")
+    moved = np.linalg.norm(new.anchors - spec.anchors, axis=1)
+    np.testing.assert_allclose(moved, 0.01, rtol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(new.attachments - spec.attachments, axis=1), 0.002)
+    assert np.linalg.norm(new.com - spec.com) == pytest.approx(0.003, rel=1e-12)
+    # directions differ from cable to cable and from sample to sample
+    d = (new.anchors - spec.anchors) / 0.01
+    assert np.min(np.linalg.norm(d[:, None] - d[None, :], axis=2) + np.eye(len(d))) > 1e-3
+    other = perturb_robot(spec, values, 5, 3, "t")
+    assert not np.allclose(other.anchors, new.anchors)
+    assert new.mass == pytest.approx(1.1 * spec.mass) and new.source == "t"
+    np.testing.assert_allclose(new.inertia, 0.9 * spec.inertia)
+    # same (seed, sample): the same robot
+    again = perturb_robot(spec, values | {"mass_scale": 1.1, "inertia_scale": 0.9}, 5, 2, "t")
+    assert again.digest() == new.digest()
+
+
+def test_limits_and_winch_parameters():
+    spec = load_robot("cogiro")
+    new = perturb_robot(spec, {"fmax_scale": 0.5, "winch_radius": 0.1, "fmin": 50.0}, 0, 0, "t")
+    np.testing.assert_allclose(new.fmax, 0.5 * spec.fmax)
+    np.testing.assert_allclose(new.fmin, 50.0)
+    assert new.winch.radius == 0.1 and new.winch.inertia == spec.winch.inertia
+
+
+TENSION = """
+task = "tension"
+robot = "ipanema1"
+samples = 2
+seed = 3
+[parameters.fmin]
+values = [0.0, 800.0]
+[parameters.fmax]
+values = [20.0, 720.0]
+[parameters.z]
+values = [0.8, 1.2]
+[parameters.mass_scale]
+uniform = [0.9, 1.1]
+"""
+
+
+def test_tension_rows_equal_the_solver_and_statuses():
+    from cdpr_sym.tension.solver import TensionSolver
+
+    study = parse_study(TENSION, "s.toml")
+    statuses = []
+    for i in range(study.runs):
+        row = run_one(study, i)
+        statuses.append(row["status"])
+        plan = plan_run(study, i)
+        if plan.values["fmin"] > plan.values["fmax"]:  # not a robot: an error row
+            assert row["status"] == "error" and f"s.toml, run {i}: limits.fmax" in row["message"]
+            assert "expected fmax > fmin = 800" in row["message"]
+            assert row["tensions"] is None and row["wrench"] is None
+            continue
+        spec = perturb_robot(study.robot, plan.values, 3, plan.sample, "x")
+        q = spec.home.copy()
+        q[2] = plan.values["z"]
+        res = TensionSolver(spec).solve(q)
+        np.testing.assert_allclose(row["wrench"], res.wrench[0], rtol=1e-12, atol=1e-12)
+        if res.status_name(0) == "optimal":
+            assert row["status"] == "ok" and row["message"] == ""
+            np.testing.assert_allclose(row["tensions"], res.tensions[0], rtol=1e-12)
+            assert row["residual"] < 1e-9 * 720
+        else:
+            assert row["status"] == "no" and row["message"] == res.reason(0)
+            assert row["tensions"] is None
+    assert set(statuses) == {"ok", "no", "error"}
+    assert statuses[:4] == ["no"] * 4  # fmax 20 N cannot hold the platform
+    assert statuses[4:8] == ["ok"] * 4 and statuses[8:] == ["error"] * 8
+
+
+def test_tension_fmax_below_fmin_in_grid_validation():
+    """fmax = -1 is outside the parameter's domain: the study itself is refused."""
+    from cdpr_sym.errors import InputError
+
+    with pytest.raises(InputError, match=r"parameters\.fmax\.values\[1\]"):
+        parse_study(TENSION.replace("[20.0, 720.0]", "[-1.0, 720.0]"), "s.toml")
+
+
+def test_raising_runs_are_error_rows():
+    study = parse_study(
+        'task = "simulate"\nrobot = "ipanema1"\n[options]\ncontroller = "pd"\n'
+        "duration = 0.0001\n[parameters.dt]\nvalues = [0.001]\n",
+        "s.toml",
+    )
+    row = run_one(study, 0)
+    assert row["status"] == "error" and "shorter than one period" in row["message"]
+    assert all(row[k] is None for k in METRICS["simulate"])
+    assert row["seconds"] >= 0 and row["dt"] == 0.001
+
+
+def test_hinf_rows_equal_check_design():
+    from cdpr_sym.robust.design import check_design
+
+    study = parse_study('task = "hinf"\n[parameters.rho2]\nvalues = [0.01, 0.1]\n', "h.toml")
+    rows = [run_one(study, i) for i in range(2)]
+    assert [r["status"] for r in rows] == ["no", "ok"]
+    for row in rows:
+        d = check_design(0.6, 1.6, 0.1, row["rho2"])
+        assert row["riccati.solvable"] == d.riccati.solvable
+        assert row["beta"] == pytest.approx(d.beta, rel=1e-15)
+        assert row["rho2_min"] == pytest.approx(d.rho_min.rho2_min, rel=1e-9)
+    np.testing.assert_allclose(
+        rows[1]["riccati.P"], np.ravel(check_design(0.6, 1.6, 0.1, 0.1).riccati.P), rtol=1e-12
+    )
+    assert "; ".join(check_design(0.6, 1.6, 0.1, 0.01).reasons) == rows[0]["message"]
+
+
+def test_workspace_rows_equal_compute():
+    from cdpr_sym.tension import workspace
+
+    study = parse_study(
+        'task = "workspace"\nrobot = "ipanema1"\nsamples = 2\n[options]\n'
+        "x = [-1.0, 1.0, 5]\ny = [-1.0, 1.0, 5]\nz = [0.2, 1.8, 5]\n"
+        "[parameters.anchor_offset]\nuniform = [0.0, 0.05]\n",
+        "w.toml",
+    )
+    for i in range(2):
+        row = run_one(study, i)
+        plan = plan_run(study, i)
+        spec = perturb_robot(study.robot, plan.values, 0, plan.sample, "x")
+        g = np.linspace(-1, 1, 5)
+        ref = workspace.compute(spec, g, g, np.linspace(0.2, 1.8, 5), processes=1)
+        assert (row["poses"], row["inside"]) == (125, ref.count)
+        assert row["fraction"] == ref.fraction
+
+
+def test_python_loop_row_equals_simulate():
+    from cdpr_sym.control import RNACGains
+    from cdpr_sym.robust import check_design
+    from cdpr_sym.sim.closed_loop import simulate
+    from cdpr_sym.sim.scenarios import make_scenario
+
+    study = parse_study(
+        'task = "simulate"\nrobot = "ipanema1"\n[options]\nduration = 0.2\nnoise = 1e-4\n'
+        'controller = "rnac"\nseed = 4\n[parameters.mismatch]\nvalues = [0.1]\n',
+        "p.toml",
+    )
+    row = run_one(study, 0)
+    spec = study.robot
+    d = check_design(lmi=False, rho_min=False)
+    ref = simulate(
+        spec,
+        "rnac",
+        make_scenario("step-z", spec.home),
+        P=d.P,
+        gains=RNACGains(Q=d.Q),
+        duration=0.2,
+        mismatch=0.1,
+        noise=1e-4,
+        seed=4,
+    ).summary()
+    for key in ("rms_error", "max_error", "final_error"):
+        np.testing.assert_allclose(row[key], ref[key], rtol=1e-12, atol=1e-15)
+    assert row["tension_min"] == pytest.approx(ref["tension_min"], rel=1e-12)
+    assert row["steps"] == 200 and row["status"] == "ok"
+
+
+@needs_cc
+@pytest.mark.parametrize("rbf_input", ["error", "state"])
+def test_compiled_runs_equal_simulate_loop_c(rbf_input):
+    """The worker's cached C loop gives simulate(loop="c")'s numbers for every seed."""
+    from cdpr_sym.control import RNACGains
+    from cdpr_sym.robust import check_design
+    from cdpr_sym.sim.closed_loop import simulate
+    from cdpr_sym.sim.scenarios import make_scenario
+
+    study = parse_study(
+        'task = "simulate"\nrobot = "ipanema1"\nsamples = 2\n[options]\nduration = 0.3\n'
+        f'noise = 1e-4\nloop = "c"\nmismatch = 0.1\nrbf_input = "{rbf_input}"\n'
+        'scenario = "track-xy"\n',
+        "c.toml",
+    )
+    d = check_design(lmi=False, rho_min=False)
+    for i in range(2):
+        row = run_one(study, i)
+        seed = plan_run(study, i).task_seed
+        ref = simulate(
+            study.robot,
+            "rnac",
+            make_scenario("track-xy", study.robot.home),
+            P=d.P,
+            gains=RNACGains(Q=d.Q),
+            duration=0.3,
+            mismatch=0.1,
+            noise=1e-4,
+            seed=seed,
+            rbf_input=rbf_input,
+            loop="c",
+        ).summary()
+        for key in ("rms_error", "max_error", "final_error"):
+            np.testing.assert_allclose(row[key], ref[key], rtol=1e-12, atol=1e-15)
+        for key in ("tension_min", "tension_max", "saturated_steps", "steps"):
+            assert row[key] == pytest.approx(ref[key], rel=1e-12)
+    # the two samples differ (different seeds), and one loop served both
+    from cdpr_sym.sweep import tasks
+
+    assert sum(k[0] == "loop-c" for k in tasks._CACHE) == 1
