@@ -17,6 +17,7 @@ from __future__ import annotations
 import time
 from collections import OrderedDict
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -122,7 +123,7 @@ def _run(study: Study, plan) -> Outcome:
     opts.update({k: v for k, v in plan.values.items() if k in names})
     spec = None
     if study.robot is not None:
-        source = f"{study.source}, run {plan.index}"
+        source = f"{Path(study.source).name}, run {plan.index}"  # the same on any machine
         spec = perturb_robot(study.robot, plan.values, study.seed, plan.sample, source)
     if study.task == "simulate":
         if opts.get("seed") is None:
