@@ -301,7 +301,7 @@ def test_interrupted_client_then_resume(tmp_path, capsys):
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait(timeout=10)
     assert proc.returncode == 130, err
-    assert "interrupted" in err and "Traceback" not in err
+    assert "interrupted" in err and "--resume" in err and "Traceback" not in err
     before = {p.name: p.stat().st_mtime_ns for p in out.glob("part-*.parquet")}
     done = sorted(_runs_per_file(out))
     assert 3 <= len(done) < 24

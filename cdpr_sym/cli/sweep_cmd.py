@@ -71,16 +71,27 @@ def run(args: argparse.Namespace) -> int:
     from cdpr_sym.sweep.engine import run_study
 
     bar = SweepProgress("sweep")
-    report = run_study(
-        study,
-        Path(args.out),
-        scheduler=args.scheduler,
-        workers=args.workers,
-        chunk=args.chunk,
-        force=args.force,
-        resume=args.resume,
-        progress=bar,
-    )
+    try:
+        report = run_study(
+            study,
+            Path(args.out),
+            scheduler=args.scheduler,
+            workers=args.workers,
+            chunk=args.chunk,
+            force=args.force,
+            resume=args.resume,
+            progress=bar,
+        )
+    except KeyboardInterrupt:
+        from cdpr_sym.sweep.results import done_runs
+
+        done = len(done_runs(Path(args.out))) if Path(args.out).is_dir() else 0
+        print(
+            f"cdpr-sym sweep: interrupted: {done} of {study.runs} runs are in {args.out}; "
+            "run again with --resume to complete them",
+            file=sys.stderr,
+        )
+        return 130
     from cdpr_sym.sweep.summary import summarize
 
     doc = summarize(args.out)

@@ -55,7 +55,7 @@ import hashlib
 import json
 import math
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -148,7 +148,6 @@ class Study:
     parameters: tuple[Parameter, ...]
     description: str = ""
     robot_ref: str | None = None
-    fixed: tuple[str, ...] = field(default=())
 
     @property
     def grid_parameters(self) -> tuple[Parameter, ...]:
@@ -282,7 +281,6 @@ class _StudyValidator:
             parameters=parameters,
             description=description,
             robot_ref=robot_ref,
-            fixed=tuple(sorted(options)),
         )
         if study.runs > MAX_RUNS:
             raise self.fail("parameters", f"{study.runs} runs; at most {MAX_RUNS} are allowed")

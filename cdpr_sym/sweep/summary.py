@@ -3,7 +3,7 @@
 Everything is computed from the Parquet dataset alone (its rows and the study stored in its
 metadata), so ``sweep --summarize DIR`` redraws it without the study file or a cluster.
 Quantiles are over the ``ok`` rows; a vector metric is summarised per component
-(``rms_error[z]`` for a pose's coordinates, else ``tensions[3]``, components from 1).
+(``rms_error[z]`` for a pose's coordinates, ``wrench[fz]``, else ``tensions[3]``, from 1).
 Figures: per metric the empirical CDF (one line per component); per numeric grid parameter
 and metric, the median against the parameter with the 5-95 % band where a grid point has
 several samples.
@@ -24,6 +24,12 @@ __all__ = ["QUANTILES", "metric_series", "summarize"]
 
 QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
 POSE_NAMES = ("x", "y", "z", "theta", "phi", "psi")
+COMPONENTS = {
+    "rms_error": POSE_NAMES,
+    "max_error": POSE_NAMES,
+    "final_error": POSE_NAMES,
+    "wrench": ("fx", "fy", "fz", "mx", "my", "mz"),
+}
 FIGURES = "figures"
 
 
@@ -46,7 +52,9 @@ def metric_series(table: Any, task: str) -> dict[str, list[tuple[str, np.ndarray
             for k, v in enumerate(values):
                 if v is not None and len(v) == width:
                     arr[k] = v
-            labels = POSE_NAMES if width == 6 and name != "tensions" else range(1, width + 1)
+            labels = COMPONENTS.get(name, ())
+            if len(labels) != width:
+                labels = range(1, width + 1)
             out[name] = [(f"{name}[{lab}]", arr[:, j]) for j, lab in enumerate(labels)]
     return out
 
