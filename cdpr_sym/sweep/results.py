@@ -157,6 +157,8 @@ def prepare_folder(folder: Path, study: Study, *, force: bool, resume: bool) -> 
                     f"--resume: {folder} holds the results of another study "
                     f"({old.get('source')}); use another --out or --force"
                 )
+            for tmp in folder.glob(".part-*.tmp"):  # left by a client killed mid-write
+                tmp.unlink()
             return done_runs(folder)
         if not force:
             raise InputError(
