@@ -228,3 +228,31 @@ def test_compiled_runs_equal_simulate_loop_c(rbf_input):
     from cdpr_sym.sweep import tasks
 
     assert sum(k[0] == "loop-c" for k in tasks._CACHE) == 1
+
+
+@needs_cc
+def test_robot_parameters_perturb_the_plant_not_the_controller():
+    """PD with gravity compensation from the base robot's model, on a platform 1 % heavier:
+    at steady state m_nom k_p e_z = (m_true - m_nom) g, so |e_z| = 0.01 g / k_p (the sag the
+    controller's model does not know of), the other coordinates stay at zero error, and both
+    loops agree."""
+    from cdpr_sym.control import RNACGains
+    from cdpr_sym.control.laws import linear_gains
+    from cdpr_sym.robust import check_design
+
+    text = (
+        'task = "simulate"\nrobot = "ipanema1"\n[options]\ncontroller = "pd"\n'
+        "duration = 15.0\n[parameters.mass_scale]\nvalues = [1.01]\n"
+        '[parameters.loop]\nvalues = ["python", "c"]\n'
+    )
+    study = parse_study(text, "pd.toml")
+    rows = [run_one(study, i) for i in range(2)]
+    d = check_design(lmi=False, rho_min=False)
+    kp, _ = linear_gains(RNACGains(Q=d.Q), d.P)
+    sag = 0.01 * 9.81 / kp
+    for row in rows:
+        assert row["status"] == "ok", row["message"]
+        assert row["final_error"][2] == pytest.approx(sag, abs=1e-6)
+        assert max(row["final_error"][k] for k in (0, 1, 3, 4, 5)) < 1e-9
+        assert row["saturated_steps"] == 0
+    np.testing.assert_allclose(rows[0]["rms_error"], rows[1]["rms_error"], rtol=1e-9, atol=1e-14)

@@ -45,7 +45,9 @@ the tension task's q, and for the tasks with a robot its perturbations:
 vector of that length [m], a direction per point drawn from the run's stream), ``fmin``,
 ``fmax`` (every cable's limit [N]), ``fmax_scale`` (every cable's fmax times the value), and
 ``winch_inertia``, ``winch_damping``, ``winch_radius`` (the robot needs a ``[winch]``). A
-parameter may not also be a fixed option. Errors name the file and the key path
+parameter may not also be a fixed option. In ``simulate`` the robot parameters perturb the
+true robot (the plant) while the controller keeps the base robot as its model (plus
+``mismatch``): a drawn mass is a model error. Errors name the file and the key path
 (``parameters.mass_scale.normal[1]``) and are :class:`cdpr_sym.errors.InputError` (exit 2).
 """
 

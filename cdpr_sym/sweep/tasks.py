@@ -128,7 +128,7 @@ def _run(study: Study, plan) -> Outcome:
     if study.task == "simulate":
         if opts.get("seed") is None:
             opts["seed"] = plan.task_seed
-        return _simulate(spec, opts)
+        return _simulate(spec, study.robot, opts)
     if study.task == "tension":
         return _tension(spec, opts, plan.values)
     if study.task == "workspace":
@@ -151,9 +151,11 @@ def _design(opts: dict) -> Any:
     )
 
 
-def _simulate(spec: RobotSpec, opts: dict) -> Outcome:
+def _simulate(spec: RobotSpec, base: RobotSpec, opts: dict) -> Outcome:
+    """A closed-loop run: ``spec`` the true robot, ``base`` the controller's model."""
     from cdpr_sym.control import RNACGains
     from cdpr_sym.sim.scenarios import make_scenario
+    from cdpr_sym.sweep.sim_runs import simulate_run
 
     if opts["winch"] and spec.winch is None:
         raise InputError(f"winch: robot {spec.name} ({spec.source}) has no [winch] table")
@@ -172,33 +174,8 @@ def _simulate(spec: RobotSpec, opts: dict) -> Outcome:
         neurons=opts["neurons"],
         centre_span=opts["centre_span"],
     )
-    scenario = make_scenario(opts["scenario"], spec.home)
-    if opts["loop"] == "c":
-        from cdpr_sym.sweep.compiled_runs import simulate_compiled
-
-        result = simulate_compiled(spec, opts, gains, design.P, scenario, cached)
-    else:
-        from cdpr_sym.model import CdprModel
-        from cdpr_sym.sim.closed_loop import simulate
-
-        exact = cached(("model", spec.digest()), lambda: CdprModel(spec))
-        result = simulate(
-            spec,
-            opts["controller"],
-            scenario,
-            P=design.P,
-            gains=gains,
-            duration=opts["duration"],
-            dt=opts["dt"],
-            mismatch=opts["mismatch"],
-            winch=opts["winch"],
-            noise=opts["noise"],
-            seed=opts["seed"],
-            model=opts["model"],
-            rbf_input=opts["rbf_input"],
-            exact_model=exact,
-            loop="python",
-        )
+    scenario = make_scenario(opts["scenario"], base.home)
+    result = simulate_run(spec, base, opts, gains, design.P, scenario, cached)
     summary = result.summary()
     return "ok", "", {k: summary[k] for k in METRICS["simulate"]}
 
