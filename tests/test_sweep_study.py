@@ -109,6 +109,7 @@ BAD = [
     ('task = "tension"\nrobot = "ipanema1"\n[parameters]\nz = 1.0', "parameters.z"),
     ('task = "tension"\nrobot = "ipanema1"\noptions = [1]', "options"),
     ('task = "tension"\nrobot = "ipanema1"\n[[cables]]', "cables"),
+    ('task = "hinf"\n[parameters.kappa]\nlinspace = [0.0, 0.2, 3]', "linspace[1]"),
     ("task = ", "not valid TOML"),
 ]
 

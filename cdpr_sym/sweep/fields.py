@@ -113,8 +113,8 @@ def _f(name: str, default: Any = None, low: float | None = None, strict: bool = 
 _DESIGN = (
     _f("k1", 0.6, h="gain k1 of u_CP (eq 52)"),
     _f("k2", 1.6, h="gain k2 of u_CP"),
-    _f("kappa", 0.1, h="weight kappa of u_R (eq 59)"),
-    _f("rho2", 0.1, h="squared attenuation level rho^2 (eq 49)"),
+    _f("kappa", 0.1, 0.0, True, "weight kappa > 0 of u_R (eq 59)"),
+    _f("rho2", 0.1, 0.0, True, "squared attenuation level rho^2 > 0 (eq 49)"),
     Field("Q", "vector", None, size=4, help="weighting matrix Q, row by row (default I)"),
 )
 
