@@ -7,7 +7,8 @@
    Overhead = (engine wall time x workers - sum of the runs' own times) / sum of the runs'
    own times; the engine wall time runs from the first submission to the last Parquet file
    written, the cluster's start-up is reported apart. Both datasets are checked to hold the
-   same rows.
+   same rows. The speed-up needs two idle cores: the load average is printed, since on a shared
+   machine a busy core shows up as a longer "run [ms]" on 2 workers, not as engine overhead.
 2. ``--small`` tension runs (a grid of poses, a fraction of a millisecond each) on 2 workers
    with the default grouping, and the first 1,000 of them with one run per task, to show what
    grouping saves.
@@ -16,6 +17,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import tempfile
 import time
@@ -86,6 +88,7 @@ def main() -> None:
         "|---|---|---|---|---|---|---|---|---|---|"
     )
     lines = []
+    load_before = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         # warm the compile cache so that no worker pays a cold compile inside the timing
@@ -99,6 +102,7 @@ def main() -> None:
         grouped_total = time.perf_counter() - t0
         single = run_study(ten_1, tmp / "ten1", workers=2, chunk=1)
         lines += [_line("tension, default grouping", grouped), _line("tension, 1 run/task", single)]
+    print(f"load average (1 min) {load_before:.1f} before, {os.getloadavg()[0]:.1f} after")
     print(header)
     print("\n".join(lines))
     print()
