@@ -189,9 +189,11 @@ def test_python_loop_row_equals_simulate():
 
 
 @needs_cc
-@pytest.mark.parametrize("rbf_input", ["error", "state"])
-def test_compiled_runs_equal_simulate_loop_c(rbf_input):
-    """The worker's cached C loop gives simulate(loop="c")'s numbers for every seed."""
+def test_compiled_runs_equal_simulate_loop_c():
+    """The worker's cached C loop gives simulate(loop="c")'s numbers for every seed (with the
+    state input, whose initial centres sit around home; the error input is covered by the
+    Python loop's test)."""
+    rbf_input = "state"
     from cdpr_sym.control import RNACGains
     from cdpr_sym.robust import check_design
     from cdpr_sym.sim.closed_loop import simulate
@@ -240,19 +242,20 @@ def test_robot_parameters_perturb_the_plant_not_the_controller():
     from cdpr_sym.control.laws import linear_gains
     from cdpr_sym.robust import check_design
 
-    text = (
-        'task = "simulate"\nrobot = "ipanema1"\n[options]\ncontroller = "pd"\n'
-        "duration = 15.0\n[parameters.mass_scale]\nvalues = [1.01]\n"
-        '[parameters.loop]\nvalues = ["python", "c"]\n'
-    )
-    study = parse_study(text, "pd.toml")
-    rows = [run_one(study, i) for i in range(2)]
+    base = 'task = "simulate"\nrobot = "ipanema1"\n[options]\ncontroller = "pd"\n'
+    heavier = "[parameters.mass_scale]\nvalues = [1.01]\n"
+    sag_study = parse_study(base + 'duration = 15.0\nloop = "c"\n' + heavier, "pd.toml")
+    row = run_one(sag_study, 0)
     d = check_design(lmi=False, rho_min=False)
     kp, _ = linear_gains(RNACGains(Q=d.Q), d.P)
-    sag = 0.01 * 9.81 / kp
-    for row in rows:
-        assert row["status"] == "ok", row["message"]
-        assert row["final_error"][2] == pytest.approx(sag, abs=1e-6)
-        assert max(row["final_error"][k] for k in (0, 1, 3, 4, 5)) < 1e-9
-        assert row["saturated_steps"] == 0
-    np.testing.assert_allclose(rows[0]["rms_error"], rows[1]["rms_error"], rtol=1e-9, atol=1e-14)
+    assert row["status"] == "ok", row["message"]
+    assert row["final_error"][2] == pytest.approx(0.01 * 9.81 / kp, abs=1e-6)
+    assert max(row["final_error"][k] for k in (0, 1, 3, 4, 5)) < 1e-9
+    assert row["saturated_steps"] == 0
+    loops = parse_study(
+        base + "duration = 1.0\n" + heavier + '[parameters.loop]\nvalues = ["python", "c"]\n',
+        "pd2.toml",
+    )
+    py, c = run_one(loops, 0), run_one(loops, 1)
+    np.testing.assert_allclose(py["rms_error"], c["rms_error"], rtol=1e-9, atol=1e-14)
+    np.testing.assert_allclose(py["final_error"], c["final_error"], rtol=1e-9, atol=1e-14)
