@@ -305,8 +305,12 @@ def test_interrupted_client_then_resume(tmp_path, capsys):
     before = {p.name: p.stat().st_mtime_ns for p in out.glob("part-*.parquet")}
     done = sorted(_runs_per_file(out))
     assert 3 <= len(done) < 24
+    assert main(["sweep", "--summarize", str(out), "--json"]) == 0
+    partial = json.loads(capsys.readouterr().out)
+    assert partial["status"] == "incomplete" and partial["counts"]["missing"] == 24 - len(done)
     assert main(["sweep", str(study_file), "--out", str(out), "--resume", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
+    assert doc["status"] == "ok"
     assert doc["engine"]["skipped"] == len(done) and doc["engine"]["ran"] == 24 - len(done)
     assert doc["counts"] == {"ok": 24, "no": 0, "error": 0, "missing": 0}
     after = {p.name: p.stat().st_mtime_ns for p in out.glob("part-*.parquet")}

@@ -200,3 +200,20 @@ def test_cli_argument_errors(tmp_path, capsys):
     assert "no sweep results" in capsys.readouterr().err
     with pytest.raises(InputError, match="no such study file"):
         load_study(tmp_path / "missing.toml")
+
+
+def test_progress_line_counts_rate_and_time_left():
+    import io
+
+    from cdpr_sym.cli.sweep_cmd import SweepProgress
+
+    stream = io.StringIO()
+    bar = SweepProgress("sweep", delay=0.0, stream=stream)
+    bar.start -= 2.0  # as if started 2 s ago
+    bar(10, 40)
+    bar(11, 40)  # same decile: no new line on a non-terminal
+    bar(40, 40)
+    lines = stream.getvalue().splitlines()
+    assert len(lines) == 2
+    assert lines[0] == "sweep: 10/40 runs ( 25.0 %), 5.0 runs/s, 6 s left"
+    assert lines[1].startswith("sweep: 40/40 runs (100.0 %)") and lines[1].endswith("0 s left")
