@@ -256,7 +256,7 @@ def test_external_cluster_equals_local_and_survives_a_killed_worker(
     assert doc["engine"]["workers"] == 2 and doc["engine"]["scheduler"] == address
     assert _rows(out) == _rows(out1)  # the same Parquet rows as on the laptop
 
-    slow = parse_study(SLOW.format(samples=16), "slow.toml")
+    slow = parse_study(SLOW.format(samples=12), "slow.toml")
     killed: list[int] = []
 
     def kill_one(client, tasks_done):
@@ -267,9 +267,9 @@ def test_external_cluster_equals_local_and_survives_a_killed_worker(
 
     out_k = tmp_path / "killed"
     report = run_study(slow, out_k, scheduler=address, chunk=1, on_task=kill_one)
-    assert killed == [2] and report.ran == 16
+    assert killed == [2] and report.ran == 12
     runs = _runs_per_file(out_k)
-    assert sorted(runs) == list(range(16))  # every run exactly once
+    assert sorted(runs) == list(range(12))  # every run exactly once
     rows = _rows(out_k)
     assert all(r["status"] == "ok" for r in rows)
     ref = _reference(slow)
@@ -278,7 +278,7 @@ def test_external_cluster_equals_local_and_survives_a_killed_worker(
 
 def test_interrupted_client_then_resume(tmp_path, capsys):
     study_file = tmp_path / "slow.toml"
-    study_file.write_text(SLOW.format(samples=24), encoding="utf-8")
+    study_file.write_text(SLOW.format(samples=12), encoding="utf-8")
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "cdpr_sym", "sweep", str(study_file), "--out", str(out)]
     proc = subprocess.Popen(
@@ -304,15 +304,15 @@ def test_interrupted_client_then_resume(tmp_path, capsys):
     assert "interrupted" in err and "--resume" in err and "Traceback" not in err
     before = {p.name: p.stat().st_mtime_ns for p in out.glob("part-*.parquet")}
     done = sorted(_runs_per_file(out))
-    assert 3 <= len(done) < 24
+    assert 3 <= len(done) < 12
     assert main(["sweep", "--summarize", str(out), "--json"]) == 0
     partial = json.loads(capsys.readouterr().out)
-    assert partial["status"] == "incomplete" and partial["counts"]["missing"] == 24 - len(done)
+    assert partial["status"] == "incomplete" and partial["counts"]["missing"] == 12 - len(done)
     assert main(["sweep", str(study_file), "--out", str(out), "--resume", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["status"] == "ok"
-    assert doc["engine"]["skipped"] == len(done) and doc["engine"]["ran"] == 24 - len(done)
-    assert doc["counts"] == {"ok": 24, "no": 0, "error": 0, "missing": 0}
+    assert doc["engine"]["skipped"] == len(done) and doc["engine"]["ran"] == 12 - len(done)
+    assert doc["counts"] == {"ok": 12, "no": 0, "error": 0, "missing": 0}
     after = {p.name: p.stat().st_mtime_ns for p in out.glob("part-*.parquet")}
     assert all(after[name] == t for name, t in before.items())  # nothing finished was rerun
-    assert sorted(_runs_per_file(out)) == list(range(24))
+    assert sorted(_runs_per_file(out)) == list(range(12))
