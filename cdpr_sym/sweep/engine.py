@@ -223,7 +223,7 @@ def _connect(scheduler: str | None, workers: int | None):  # noqa: ANN202
         processes=True,
         host="127.0.0.1",
         dashboard_address=None,
-        silence_logs=logging.ERROR,
+        silence_logs=logging.CRITICAL,  # shutdown races log ERRORs; runs carry their own
     )
     return Client(cluster), cluster
 
