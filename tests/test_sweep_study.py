@@ -217,3 +217,37 @@ def test_progress_line_counts_rate_and_time_left():
     assert len(lines) == 2
     assert lines[0] == "sweep: 10/40 runs ( 25.0 %), 5.0 runs/s, 6 s left"
     assert lines[1].startswith("sweep: 40/40 runs (100.0 %)") and lines[1].endswith("0 s left")
+
+
+def _tension_study():
+    return parse_study(
+        'task = "tension"\nrobot = "ipanema1"\n[parameters.z]\nvalues = [0.5, 1.0, 1.5]\n',
+        "t.toml",
+    )
+
+
+def test_results_keep_one_row_per_run_and_force_removes_only_sweep_files(tmp_path):
+    from cdpr_sym.sweep.results import prepare_folder, read_results, schema, write_chunk
+    from cdpr_sym.sweep.tasks import run_one
+
+    study = _tension_study()
+    assert prepare_folder(tmp_path, study, force=False, resume=False) == set()
+    rows = [run_one(study, i) for i in range(3)]
+    write_chunk(tmp_path, rows[:2], schema(study))  # part-000000000
+    again = dict(rows[1], message="a second attempt")
+    write_chunk(tmp_path, [again, rows[2]], schema(study))  # part-000000001: run 1 again
+    table, meta = read_results(tmp_path)
+    assert table.column("run").to_pylist() == [0, 1, 2]
+    assert table.column("message").to_pylist()[1] == rows[1]["message"]  # first file wins
+    assert meta["digest"] == study.digest() and meta["runs"] == 3
+    (tmp_path / ".part-000000002.parquet.99.tmp").write_text("half", encoding="utf-8")
+    assert prepare_folder(tmp_path, study, force=False, resume=True) == {0, 1, 2}
+    assert not list(tmp_path.glob(".part-*"))  # a killed client's temporary file is gone
+    (tmp_path / "notes.txt").write_text("mine", encoding="utf-8")
+    with pytest.raises(InputError, match="not empty"):
+        prepare_folder(tmp_path, study, force=False, resume=False)
+    assert prepare_folder(tmp_path, study, force=True, resume=False) == set()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt", "study.json"]
+    (tmp_path / "file").write_text("", encoding="utf-8")
+    with pytest.raises(InputError, match="not a folder"):
+        prepare_folder(tmp_path / "file", study, force=True, resume=False)
