@@ -251,3 +251,18 @@ def test_results_keep_one_row_per_run_and_force_removes_only_sweep_files(tmp_pat
     (tmp_path / "file").write_text("", encoding="utf-8")
     with pytest.raises(InputError, match="not a folder"):
         prepare_folder(tmp_path / "file", study, force=True, resume=False)
+
+
+def test_a_lost_task_becomes_error_rows_of_its_runs(tmp_path):
+    """What the engine writes when Dask gives up on a task (KilledWorker after 3 deaths)."""
+    from cdpr_sym.sweep.engine import _failed_rows
+    from cdpr_sym.sweep.results import read_results, schema, write_chunk
+
+    study = _tension_study()
+    rows = _failed_rows(study, [1, 2], RuntimeError("worker died 3 times"))
+    write_chunk(tmp_path, rows, schema(study))
+    table, _ = read_results(tmp_path)
+    got = table.to_pylist()
+    assert [r["run"] for r in got] == [1, 2] and [r["z"] for r in got] == [1.0, 1.5]
+    assert all(r["status"] == "error" and "worker died 3 times" in r["message"] for r in got)
+    assert all(r["tensions"] is None and r["seconds"] is None for r in got)
