@@ -259,8 +259,13 @@ def test_external_cluster_equals_local_and_survives_a_killed_worker(
     slow = parse_study(SLOW.format(samples=12), "slow.toml")
     killed: list[int] = []
 
+    lost: list[int] = []
+
     def kill_one(client, tasks_done):
         if tasks_done == 2 and not killed:
+            pids = client.run(os.getpid)
+            address_0 = next(a for a, pid in pids.items() if pid == workers[0].pid)
+            lost.extend(int(str(k).rsplit("-", 1)[1]) for k in client.processing()[address_0])
             workers[0].kill()
             workers[0].wait(timeout=10)
             killed.append(tasks_done)
@@ -269,6 +274,7 @@ def test_external_cluster_equals_local_and_survives_a_killed_worker(
     report = run_study(slow, out_k, scheduler=address, chunk=1, on_task=kill_one)
     assert killed == [2] and report.ran == 12
     runs = _runs_per_file(out_k)
+    assert lost  # the killed worker was running tasks: Dask had to run them again
     assert sorted(runs) == list(range(12))  # every run exactly once
     rows = _rows(out_k)
     assert all(r["status"] == "ok" for r in rows)
