@@ -8,7 +8,8 @@
    own times; the engine wall time runs from the first submission to the last Parquet file
    written, the cluster's start-up is reported apart. Both datasets are checked to hold the
    same rows. The speed-up needs two idle cores: the load average is printed, since on a shared
-   machine a busy core shows up as a longer "run [ms]" on 2 workers, not as engine overhead.
+   machine a busy core shows up as a longer "run [ms]" on 2 workers, not as engine overhead;
+   so is the speed-up two plain processes get from the machine at the same time (no Dask).
 2. ``--small`` tension runs (a grid of poses, a fraction of a millisecond each) on 2 workers
    with the default grouping, and the first 1,000 of them with one run per task, to show what
    grouping saves.
@@ -18,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import subprocess
 import sys
 import tempfile
 import time
@@ -51,6 +53,25 @@ linspace = [-1.5, 1.5, {nx}]
 [parameters.z]
 linspace = [0.2, 1.8, {nz}]
 """
+
+
+PROBE = "s = 0.0\nfor k in range({n}):\n    s += k * 0.5\n"
+
+
+def parallel_capacity(n: int = 12_000_000) -> float:
+    """What two cores give right now, without Dask: the time of one process doing two units of
+    a CPU-bound loop over the time of two processes doing one unit each at once (2 on idle
+    cores, 1 when other jobs take the second core)."""
+
+    def run(units: int, procs: int) -> float:
+        code = PROBE.format(n=units * n)
+        start = time.perf_counter()
+        ps = [subprocess.Popen([sys.executable, "-c", code]) for _ in range(procs)]
+        for p in ps:
+            p.wait()
+        return time.perf_counter() - start
+
+    return run(2, 1) / run(1, 2)
 
 
 def _rows(folder: Path) -> list[dict]:
@@ -95,6 +116,7 @@ def main() -> None:
         run_study(parse_study(SIMULATE.format(runs=1), "warm.toml"), tmp / "warm", workers=1)
         one = run_study(sim, tmp / "sim1", workers=1)
         two = run_study(sim, tmp / "sim2", workers=2)
+        capacity = parallel_capacity()
         same = _rows(tmp / "sim1") == _rows(tmp / "sim2")
         lines += [_line("simulate 10 s, C loop", one), _line("simulate 10 s, C loop", two)]
         t0 = time.perf_counter()
@@ -107,6 +129,7 @@ def main() -> None:
     print("\n".join(lines))
     print()
     print(f"speed-up with 2 workers: {one.wall_seconds / two.wall_seconds:.2f} (target >= 1.7)")
+    print(f"what 2 plain processes got from the machine at the same time: {capacity:.2f}")
     print(f"engine overhead per run on 2 workers: {100 * two.overhead:.1f} % (target < 5 %)")
     print(f"1 and 2 workers give the same rows: {same}")
     per_task_1 = single.wall_seconds * single.workers / single.tasks
