@@ -33,6 +33,7 @@ COMMAND_MODULES = [
     "import_cmd",
     "export_cmd",
     "report_cmd",
+    "sweep_cmd",
 ]
 
 
