@@ -28,6 +28,7 @@ _LAZY: dict[str, tuple[str, str | None]] = {
     "TensionSolver": ("cdpr_sym.tension.solver", "TensionSolver"),
     "check_design": ("cdpr_sym.robust", "check_design"),
     "simulate": ("cdpr_sym.sim.closed_loop", "simulate"),
+    "sweep": ("cdpr_sym.sweep", None),
     "cables": ("cdpr_sym.cables", None),
     "codegen": ("cdpr_sym.codegen", None),
     "control": ("cdpr_sym.control", None),
