@@ -40,7 +40,14 @@ import dataclasses
 
 import numpy as np
 
-from cdpr_sym.tension.problem import INFEASIBLE, OPTIMAL, SINGULAR, rank_deficient
+from cdpr_sym.tension.problem import (
+    INFEASIBLE,
+    OPTIMAL,
+    SINGULAR,
+    check_solution,
+    rank_deficient,
+    row_scale,
+)
 
 #: Default tolerance on a limit violation, relative to the largest finite tension limit.
 TOL = 1e-9
@@ -58,7 +65,9 @@ class QPSolution:
         (N, m) tensions; NaN unless optimal.
     status : numpy.ndarray
         (N,) :data:`OPTIMAL`, :data:`INFEASIBLE`, :data:`SINGULAR`, or -1 where the iteration
-        limit was reached (never observed; the caller falls back to the reference solver).
+        limit was reached, the method broke down (a singular S_F, a dependent limit without
+        a Farkas certificate) or the answer failed the acceptance test; the caller falls back
+        to the reference solver.
     active : numpy.ndarray
         (N, m) int8: -1 at the lower limit, +1 at the upper limit (optimal rows); the
         conflicting limits (infeasible rows).
@@ -163,6 +172,7 @@ def solve_qp(
     *,
     tol: float = TOL,
     max_iter: int | None = None,
+    wrench_floor: float | np.ndarray = 0.0,
 ) -> QPSolution:
     """Solve min 1/2 sum d_i (f_i - f0_i)^2 s.t. W f = w, lo <= f <= hi for N poses at once.
 
@@ -180,23 +190,33 @@ def solve_qp(
         Violation tolerance relative to the largest finite limit.
     max_iter : int, optional
         Active-set steps per pose before giving up (default 20 m + 20).
+    wrench_floor : float or numpy.ndarray
+        Scalar or (N,): the smallest wrench scale of the acceptance test
+        (:func:`~cdpr_sym.tension.problem.check_solution`; e.g. the platform's weight).
 
     Returns
     -------
     QPSolution
         Rows with a NaN wrench or rank-deficient W (sigma_min <= 1e-7 sigma_max) are
-        :data:`SINGULAR`.
+        :data:`SINGULAR`. Every optimal row has passed
+        :func:`~cdpr_sym.tension.problem.check_solution` (its tensions clipped onto the
+        limits within BOUND_RTOL); a row that fails it is -1, like one that reached the
+        iteration limit.
     """
     w_mat = np.asarray(w_mat, dtype=float)
     n, six, m = w_mat.shape
     if six != 6:
         raise ValueError(f"expected wrench matrices of shape (N, 6, m), got {w_mat.shape}")
-    finite = [np.abs(v[np.isfinite(v)]) for v in (np.asarray(lo), np.asarray(hi))]
-    fscale = max([float(v.max()) for v in finite if v.size] + [1e-300])
-    if fscale == 1e-300:
-        fscale = 1.0
-    lo_s = _rows2(lo, n, m) / fscale
-    hi_s = _rows2(hi, n, m) / fscale
+    lo_r, hi_r = _rows2(lo, n, m), _rows2(hi, n, m)
+    if lo_r.shape[0] != hi_r.shape[0]:
+        lo_r, hi_r = np.broadcast_to(lo_r, (n, m)).copy(), np.broadcast_to(hi_r, (n, m)).copy()
+    if not np.all(lo_r < hi_r):
+        raise ValueError("expected lower limits below the upper limits")
+    # each problem in its own units (a batch-wide scale would make one pose's verdict depend
+    # on the limits of the others)
+    fscale = row_scale(lo_r, hi_r)[:, None]
+    lo_s = lo_r / fscale
+    hi_s = hi_r / fscale
     d = _rows2(weights, n, m)
     d = d / d.mean(axis=1, keepdims=True)
     f0 = _rows2(reference, n, m) / fscale
@@ -347,6 +367,20 @@ def solve_qp(
         lam = _solve(s_mat, rhs)
         f[good] = base + dinv_f * np.einsum("nij,ni->nj", wr, lam)
         status[good[~np.all(np.isfinite(lam), axis=1)]] = -1
+    # -- every optimal answer passes the common acceptance test (in scaled units) ----------
+    good = np.flatnonzero(status == OPTIMAL)
+    if good.size:
+        floor = np.broadcast_to(np.asarray(wrench_floor, dtype=float), (n,))[good]
+        fc, ok, _ = check_solution(
+            w_mat[good],
+            w_s[good],
+            f[good],
+            _take(lo_s, good),
+            _take(hi_s, good),
+            floor / _take(fscale, good)[:, 0],
+        )
+        f[good] = fc
+        status[good[~ok]] = -1
     f[status != OPTIMAL] = np.nan
     active = np.where(status[:, None] == OPTIMAL, -act_out, conflict).astype(np.int8)
     return QPSolution(f * fscale, status, active, iterations)

@@ -18,7 +18,13 @@ import warnings
 
 import numpy as np
 
-from cdpr_sym.tension.problem import INFEASIBLE, OPTIMAL, SINGULAR, rank_deficient
+from cdpr_sym.tension.problem import (
+    INFEASIBLE,
+    NOT_CONVERGED,
+    OPTIMAL,
+    SINGULAR,
+    rank_deficient,
+)
 
 #: Clarabel's tolerances for the reference solutions. At 1e-10 a weakly active limit (tiny
 #: multiplier) could stay 1e-6 fmax away from its bound; 1e-12 brings it within 1e-7 fmax.
@@ -91,12 +97,18 @@ class ReferenceSolver:
                 # OPTIMAL_INACCURATE ("AlmostSolved") is accepted as optimal; the tests bound
                 # its distance to the exact solution.
                 warnings.simplefilter("ignore", UserWarning)
-                self.problem.solve(solver=cp.CLARABEL, **CLARABEL_SETTINGS)
+                self.problem.solve(solver=cp.CLARABEL, warm_start=False, **CLARABEL_SETTINGS)
         except cp.error.SolverError:
-            return INFEASIBLE, np.full(self.lo.size, np.nan)
+            return NOT_CONVERGED, np.full(self.lo.size, np.nan)
         if self.problem.status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
+            # checked by the caller (check_solution), which clips within BOUND_RTOL
             return OPTIMAL, np.asarray(self.x.value, dtype=float) * self.scale
-        return INFEASIBLE, np.full(self.lo.size, np.nan)
+        if self.problem.status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
+            # Clarabel's infeasibility certificate (the inaccurate one at its reduced
+            # tolerances); the property tests confirm these verdicts by an LP
+            return INFEASIBLE, np.full(self.lo.size, np.nan)
+        # user_limit, solver errors, ...: Clarabel reached no verdict
+        return _undecided(w_mat, wrench, self.lo, self.hi), np.full(self.lo.size, np.nan)
 
     def solve_batch(
         self, w_mat: np.ndarray, wrench: np.ndarray, weights: np.ndarray, reference: np.ndarray
@@ -123,7 +135,10 @@ def solve_clarabel(
     """One pose with Clarabel called directly: min 1/2 x^T P x + q^T x, A x + s = b, s in K.
 
     P = diag(d), q = -d x0, A = [W; I; -I], b = [w; hi; -lo] (scaled by fscale), K = zero cone
-    (6) x nonnegative cone (2m). Returns the status and the tensions (NaN unless optimal).
+    (6) x nonnegative cone (2m). Returns the status and the tensions (NaN unless optimal):
+    Solved / AlmostSolved are optimal (checked by the caller), (Almost)PrimalInfeasible
+    infeasible; anything else (iteration limit, numerical error, ...) is decided by an LP
+    (:func:`_undecided`): infeasible or NOT_CONVERGED.
     """
     import clarabel
     from scipy import sparse
@@ -151,4 +166,25 @@ def solve_clarabel(
     name = str(solution.status)
     if name in ("Solved", "AlmostSolved"):
         return OPTIMAL, np.asarray(solution.x) * scale
-    return INFEASIBLE, np.full(m, np.nan)
+    if name in ("PrimalInfeasible", "AlmostPrimalInfeasible"):
+        return INFEASIBLE, np.full(m, np.nan)
+    return _undecided(w_mat, wrench, lo, hi), np.full(m, np.nan)
+
+
+def _undecided(w_mat: np.ndarray, wrench: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> int:
+    """The status of a pose Clarabel left undecided (iteration limit, numerical error):
+    INFEASIBLE when an LP (scipy.optimize.linprog, HiGHS, in units of fscale) proves that no
+    f in [lo, hi] has W f = w, else NOT_CONVERGED (feasible, but no optimum was found).
+    Near the boundary of the feasible set Clarabel's homogeneous embedding can stall."""
+    from scipy.optimize import linprog
+
+    scale = _limits_scale(lo, hi)
+    m = lo.size
+    res = linprog(
+        np.zeros(m),
+        A_eq=np.asarray(w_mat, dtype=float),
+        b_eq=np.asarray(wrench, dtype=float) / scale,
+        bounds=list(zip(lo / scale, hi / scale, strict=True)),
+        method="highs",
+    )
+    return INFEASIBLE if res.status == 2 else NOT_CONVERGED

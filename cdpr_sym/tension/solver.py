@@ -13,7 +13,14 @@ Methods (``method=``):
     the system C compiler on first use.
 
 Every method returns a :class:`~cdpr_sym.tension.problem.TensionResult` whose residual
-|W f - w_c| is computed here, the same way for all of them.
+|W f - w_c| is computed here, the same way for all of them, and every answer it calls optimal
+has passed :func:`~cdpr_sym.tension.problem.check_solution` here: tensions within
+BOUND_RTOL = 1e-7 fscale of the limits (then clipped onto them) and
+|W f - w_c| <= RES_RTOL max(|w_c|, |m g|), RES_RTOL = 1e-6. An answer that fails, or a solver
+that stops (iteration limit, breakdown), is retried by the next method (C -> fast -> reference)
+and otherwise reported :data:`~cdpr_sym.tension.problem.NOT_CONVERGED` with the reason. Limits
+that double precision cannot resolve against the platform's weight are refused when the solver
+is built (:func:`~cdpr_sym.tension.problem.check_scale`).
 """
 
 from __future__ import annotations
@@ -27,15 +34,19 @@ from cdpr_sym.robot import RobotSpec, load_robot
 from cdpr_sym.tension import fast
 from cdpr_sym.tension.problem import (
     INFEASIBLE,
+    NOT_CONVERGED,
     OPTIMAL,
     SINGULAR,
     CableWrench,
     TensionResult,
     as_poses,
+    check_scale,
+    check_solution,
     euler_singular,
     make_objective,
     rows6,
     static_wrench,
+    wrench_floor,
     wrench_matrices,
 )
 
@@ -85,7 +96,9 @@ class TensionSolver:
         if method not in METHODS:
             raise InputError(f"unknown method {method!r} (expected one of: {', '.join(METHODS)})")
         self.method = method
+        check_scale(self.spec)
         self.objective = make_objective(self.spec, objective, weights, reference)
+        self.floor = wrench_floor(self.spec)
         self._cable_wrench: CableWrench | None = None
         self._reference = None
         self._c = None
@@ -151,17 +164,7 @@ class TensionSolver:
         wrench = np.asarray(wrench, dtype=float).reshape(-1, 6)
         info: dict[str, Any] = {}
         if self.method == "fast":
-            sol = fast.solve_qp(w_mat, wrench, spec.fmin, spec.fmax, obj.weights, obj.reference)
-            status, f, active = sol.status.astype(np.int8), sol.f, sol.active
-            info["iterations"] = sol.iterations
-            stuck = np.flatnonzero(status < 0)
-            info["fallback"] = int(stuck.size)
-            if stuck.size:
-                st, fs = self._reference_solver().solve_batch(
-                    w_mat[stuck], wrench[stuck], obj.weights, obj.reference
-                )
-                status[stuck], f[stuck] = st, fs
-                active[stuck] = _binding(fs, spec.fmin, spec.fmax)
+            status, f, active = self._fast(w_mat, wrench, info)
         elif self.method == "reference":
             status, f = self._reference_solver().solve_batch(
                 w_mat, wrench, obj.weights, obj.reference
@@ -184,6 +187,32 @@ class TensionSolver:
 
     # -- helpers ------------------------------------------------------------------------------
 
+    def _fast(
+        self, w_mat: np.ndarray, wrench: np.ndarray, info: dict[str, Any]
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The numpy solver, and the reference one on the rows it leaves undecided."""
+        spec, obj = self.spec, self.objective
+        sol = fast.solve_qp(
+            w_mat,
+            wrench,
+            spec.fmin,
+            spec.fmax,
+            obj.weights,
+            obj.reference,
+            wrench_floor=self.floor,
+        )
+        status, f, active = sol.status.astype(np.int8), sol.f, sol.active
+        info["iterations"] = sol.iterations
+        stuck = np.flatnonzero(status < 0)
+        info["fallback"] = int(stuck.size)
+        if stuck.size:
+            st, fs = self._reference_solver().solve_batch(
+                w_mat[stuck], wrench[stuck], obj.weights, obj.reference
+            )
+            status[stuck], f[stuck] = st, fs
+            active[stuck] = _binding(fs, spec.fmin, spec.fmax)
+        return status, f, active
+
     def _result(
         self,
         w_mat: np.ndarray,
@@ -193,13 +222,34 @@ class TensionSolver:
         active: np.ndarray,
         info: dict[str, Any],
     ) -> TensionResult:
+        spec = self.spec
+        status = np.asarray(status, dtype=np.int8).copy()
+        reasons = np.full(status.shape[0], "", dtype=object)
+        stopped = status < 0
+        reasons[stopped] = (
+            "not converged: the solver stopped (iteration limit or a numerical breakdown) and "
+            "no fallback decided the pose"
+        )
+        status[stopped] = NOT_CONVERGED
+        good = np.flatnonzero(status == OPTIMAL)
+        f = np.array(f, dtype=float)
+        if good.size:
+            fc, ok, why = check_solution(
+                w_mat[good], wrench[good], f[good], spec.fmin, spec.fmax, self.floor
+            )
+            f[good] = fc
+            status[good[~ok]] = NOT_CONVERGED
+            reasons[good[~ok]] = why[~ok]
+            info["rejected"] = int(np.count_nonzero(~ok))
         optimal = (status == OPTIMAL)[:, None]
         f = np.where(optimal, f, np.nan)
         # binding limits of optimal rows from the tensions, the same rule for every method
-        active = np.where(optimal, _binding(f, self.spec.fmin, self.spec.fmax), active)
-        residual = np.linalg.norm(np.einsum("nij,nj->ni", w_mat, f) - wrench, axis=1)
+        active = np.where(optimal, _binding(f, spec.fmin, spec.fmax), active)
+        active = np.where((status == NOT_CONVERGED)[:, None], 0, active)
+        with np.errstate(invalid="ignore", over="ignore"):
+            residual = np.linalg.norm(np.einsum("nij,nj->ni", w_mat, f) - wrench, axis=1)
         return TensionResult(
-            status=np.asarray(status, dtype=np.int8),
+            status=status,
             tensions=f,
             residual=residual,
             wrench=wrench,
@@ -207,6 +257,7 @@ class TensionSolver:
             method=self.method,
             objective=self.objective.name,
             info=info,
+            singular_reason=reasons if np.any(reasons != "") else None,
         )
 
     def _mark_euler(self, result: TensionResult, q: np.ndarray) -> None:
@@ -215,7 +266,10 @@ class TensionSolver:
             result.status[sing] = SINGULAR
             result.tensions[sing] = np.nan
             result.residual[sing] = np.nan
-            reasons = np.full(len(result), "", dtype=object)
+            result.active[sing] = 0
+            reasons = result.singular_reason
+            if reasons is None:
+                reasons = np.full(len(result), "", dtype=object)
             reasons[sing] = (
                 "the Euler-rate matrix P(q) is singular (cos(phi) = 0), so H(q)^-T and w_c are "
                 "undefined at this pose"
@@ -244,7 +298,22 @@ class TensionSolver:
             None if w_ext is None else rows6(w_ext, n, "w_ext"),
             self.objective.name,
         )
-        result = self._result(w_mat, w_c, status, f, active, {})
+        info: dict[str, Any] = {}
+        # rows the C solver leaves undecided (status < 0, see csolver) or answers that fail
+        # the acceptance test go to the numpy solver (and from there to the reference one)
+        redo = status < 0
+        good = np.flatnonzero(status == OPTIMAL)
+        if good.size:
+            _, ok, _ = check_solution(
+                w_mat[good], w_c[good], f[good], self.spec.fmin, self.spec.fmax, self.floor
+            )
+            redo[good[~ok]] = True
+        rows = np.flatnonzero(redo & ~euler_singular(q))
+        info["fallback"] = int(rows.size)
+        if rows.size:
+            st, fs, act = self._fast(w_mat[rows], w_c[rows], {})
+            status[rows], f[rows], active[rows] = st, fs, act
+        result = self._result(w_mat, w_c, status, f, active, info)
         self._mark_euler(result, q)
         return result
 
@@ -258,4 +327,4 @@ def _binding(f: np.ndarray, fmin: np.ndarray, fmax: np.ndarray) -> np.ndarray:
     return np.where(low, -1, np.where(high, 1, 0)).astype(np.int8)
 
 
-__all__ = ["TensionSolver", "METHODS", "OPTIMAL", "INFEASIBLE", "SINGULAR"]
+__all__ = ["TensionSolver", "METHODS", "OPTIMAL", "INFEASIBLE", "SINGULAR", "NOT_CONVERGED"]

@@ -10,7 +10,9 @@ of W positively span R^6, i.e.
 
 (equivalently, by scaling, f >= 1 with W f = 0). :func:`wrench_closure_lp` decides this with an
 LP (scipy's HiGHS), :func:`wrench_closure` for many poses with the fast QP
-min |f|^2 s.t. W f = 0, f >= 1 (:mod:`cdpr_sym.tension.fast`), and
+min |f|^2 s.t. W f = 0, 1 <= f <= CLOSURE_RATIO (:mod:`cdpr_sym.tension.fast`; a bounded
+tension ratio, so that near the boundary the verdict is not decided by rounding), every
+positive verdict checked by :func:`closure_certificate`, and
 :func:`same_sign_kernel` is the paper's test for m = 7.
 """
 
@@ -22,6 +24,11 @@ import numpy as np
 
 from cdpr_sym.tension import fast
 from cdpr_sym.tension.problem import OPTIMAL, RANK_RTOL, rank_deficient
+
+#: Largest tension ratio max f / min f of :func:`wrench_closure`.
+CLOSURE_RATIO = 1e6
+#: Tolerance of :func:`closure_certificate` (relative to the size of the terms of W f).
+CLOSURE_RTOL = 1e-9
 
 
 @dataclasses.dataclass(frozen=True)
@@ -87,11 +94,13 @@ def kernel_basis(w_mat: np.ndarray, rtol: float = RANK_RTOL) -> np.ndarray:
     return analyse(w_mat, rtol).kernel
 
 
-def wrench_closure_lp(w_mat: np.ndarray) -> bool:
+def wrench_closure_lp(w_mat: np.ndarray, ratio: float | None = None) -> bool:
     """Wrench closure of one pose by LP: rank W = 6 and {f >= 1 : W f = 0} is non-empty.
 
     Solved with scipy.optimize.linprog (HiGHS), objective sum f (any bounded objective would
-    do).
+    do). With ``ratio`` the tensions are also bounded above by it (f in [1, ratio], the
+    criterion of :func:`wrench_closure`); the LP's own answer must pass the certificate check
+    of :func:`closure_certificate`, else the pose counts as not closure.
     """
     from scipy.optimize import linprog
 
@@ -100,21 +109,53 @@ def wrench_closure_lp(w_mat: np.ndarray) -> bool:
         return False
     m = w_mat.shape[1]
     res = linprog(
-        np.ones(m), A_eq=w_mat, b_eq=np.zeros(6), bounds=[(1.0, None)] * m, method="highs"
+        np.ones(m), A_eq=w_mat, b_eq=np.zeros(6), bounds=[(1.0, ratio)] * m, method="highs"
     )
-    return bool(res.status == 0)
+    if res.status != 0:
+        return False
+    return bool(closure_certificate(w_mat[None], np.asarray(res.x)[None], ratio)[0])
 
 
-def wrench_closure(w_mat: np.ndarray) -> np.ndarray:
+def closure_certificate(
+    w_mat: np.ndarray, f: np.ndarray, ratio: float | None = CLOSURE_RATIO
+) -> np.ndarray:
+    """Whether f (N, m) proves wrench closure of W (N, 6, m): every f_i >= 1 - CLOSURE_RTOL
+    (and <= ratio (1 + CLOSURE_RTOL) when given) and |W f| <= CLOSURE_RTOL sum_i |W_i| f_i
+    (W f = 0 to CLOSURE_RTOL of the size of its terms)."""
+    w_mat = np.asarray(w_mat, dtype=float)
+    f = np.asarray(f, dtype=float)
+    with np.errstate(invalid="ignore", over="ignore"):
+        ok = np.all(np.isfinite(f), axis=1) & np.all(f >= 1.0 - CLOSURE_RTOL, axis=1)
+        if ratio is not None:
+            ok &= np.all(f <= ratio * (1.0 + CLOSURE_RTOL), axis=1)
+        terms = np.einsum("nj,nj->n", np.linalg.norm(w_mat, axis=1), np.abs(f))
+        res = np.linalg.norm(np.einsum("nij,nj->ni", w_mat, f), axis=1)
+        ok &= res <= CLOSURE_RTOL * terms
+    return ok
+
+
+def wrench_closure(w_mat: np.ndarray, ratio: float = CLOSURE_RATIO) -> np.ndarray:
     """Wrench closure of N poses at once, W of shape (N, 6, m); boolean array (N,).
 
-    Solves min 1/2 |f|^2 s.t. W f = 0, f >= 1 with the fast dual active-set solver: feasible
-    (and W of rank 6) iff the pose is wrench-closure.
+    A pose is wrench-closure when rank W = 6 and some f with 1 <= f_i <= ``ratio`` has
+    W f = 0: the cables positively span the wrench space with a tension ratio
+    max f / min f of at most ``ratio`` (default CLOSURE_RATIO = 1e6; without a bound, poses
+    closer to the boundary than that are decided by rounding). Solved as the QP
+    min 1/2 |f|^2 s.t. W f = 0, 1 <= f <= ratio by the fast dual active-set solver: infeasible
+    (with its Farkas certificate) means not closure; an optimal answer counts only when it
+    passes :func:`closure_certificate`; the poses it leaves undecided are decided by
+    :func:`wrench_closure_lp` with the same bounds. The verdict of a pose does not depend on
+    the other poses of the batch.
     """
     w_mat = np.asarray(w_mat, dtype=float)
     n, _, m = w_mat.shape
-    sol = fast.solve_qp(w_mat, np.zeros((n, 6)), np.ones(m), np.full(m, np.inf), 1.0, 0.0)
-    return sol.status == OPTIMAL
+    sol = fast.solve_qp(w_mat, np.zeros((n, 6)), np.ones(m), np.full(m, float(ratio)), 1.0, 0.0)
+    out = np.zeros(n, dtype=bool)
+    good = np.flatnonzero(sol.status == OPTIMAL)
+    out[good] = closure_certificate(w_mat[good], sol.f[good], ratio)
+    for i in np.flatnonzero((sol.status < 0) | ((sol.status == OPTIMAL) & ~out)):
+        out[i] = wrench_closure_lp(w_mat[i], ratio)
+    return out
 
 
 def same_sign_kernel(w_mat: np.ndarray) -> bool:
