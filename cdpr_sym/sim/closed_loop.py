@@ -9,6 +9,11 @@ One control period dt (default 1 ms, zero-order hold):
    exist, the closest feasible tensions (least squares on W f - w_c within the bounds) and the
    step counts as saturated; tensions outside [fmin, fmax] are never applied;
 5. one RK4 step of the true dynamics under those tensions.
+
+A run that cannot go on is a "no" (:class:`~cdpr_sym.errors.NoSolution`, exit 3), with the
+time and the reason: the state or the commanded wrench became non-finite (the simulation
+diverged: e.g. a huge model mismatch or learning rate, or a pose at phi = +-pi/2 where P(q)
+is singular), or the tension solver found no tensions at all.
 """
 
 from __future__ import annotations
@@ -20,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cdpr_sym.control import CONTROLLERS, RNACGains, build_law
-from cdpr_sym.errors import InputError
+from cdpr_sym.errors import InputError, NoSolution
 from cdpr_sym.model import CdprModel
 from cdpr_sym.robot import RobotSpec
 from cdpr_sym.sim.buffered import BufferedFunction
@@ -105,6 +110,15 @@ class SimulationResult:
             "wall_seconds": self.wall_seconds,
             "realtime_factor": duration / self.wall_seconds if self.wall_seconds > 0 else None,
         }
+
+
+def diverged(t: float, x: np.ndarray, what: str) -> NoSolution:
+    """The NoSolution of a run that diverged in the step from time t (x: the last finite
+    state, at t)."""
+    reason = what
+    if np.all(np.isfinite(x[:6])) and abs(np.cos(x[4])) <= 1e-3:
+        reason += " (the pose is at phi = +-pi/2 within 1e-3, where the Euler-rate matrix P(q) is singular)"
+    return NoSolution(f"the simulation diverged at t = {t:.6g} s: {reason}")
 
 
 def measurement_noise(steps: int, sigma: float, seed: int) -> np.ndarray:
@@ -242,7 +256,12 @@ def simulate(
         c_ref[:, 0], c_refd[:, 0], c_refdd[:, 0] = ref_log[k], refd_log[k], refdd_log[k]
         ctrl()
         c_theta[...] = c_theta_next
-        f, saturated = tension(c_w, c_wrench)
+        if not (np.all(np.isfinite(c_wrench)) and np.all(np.isfinite(c_w))):
+            raise diverged(k * dt, x, "the commanded wrench w_c or W(q) is not finite")
+        try:
+            f, saturated = tension(c_w, c_wrench)
+        except NoSolution as exc:
+            raise NoSolution(f"the simulation stopped at t = {k * dt:.6g} s: {exc}") from None
         f_log[k], sat_log[k] = f, saturated
         if w_log is not None:
             w_log[k] = c_theta[:n_weights, 0].reshape(6, -1)
@@ -251,7 +270,7 @@ def simulate(
         plant()
         x = p_next[:, 0].copy()
         if not np.all(np.isfinite(x)):
-            raise FloatingPointError(f"the simulated state diverged at t = {(k + 1) * dt:.3f} s")
+            raise diverged(k * dt, q_log[k], "the next state is not finite")
         if progress is not None and k % every == 0:
             progress(k / steps)
     wall = time.perf_counter() - start

@@ -13,8 +13,12 @@ CodeGenerator; the tension solver is the tension module's dual active-set method
 ``refs`` holds (q_m, q_m', q_m'') per step (steps x 18), ``noise`` the measurement noise on q
 (steps x 6), ``x_log`` the states (steps + 1) x 12, ``f_log`` the tensions steps x m,
 ``w_log`` the first ``n_log`` parameters of theta after each step (the RNAC weights) or NULL.
-It returns 0, or -(k + 1) when the state became non-finite at step k. The library is compiled
-with the system C compiler and cached by the SHA-256 of its source.
+It returns 0; -(k + 1) when the commanded wrench, W(q) or the next state became non-finite at
+step k (``x_log`` holds the states up to step k); k + 1 when no checked tensions were found at
+step k (the C solver's status, see :data:`cdpr_sym.tension.csolver.STATUS_CODES`, was not 0,
+or its answer failed the acceptance test, and the closest-feasible problem was not solved
+either). :meth:`CompiledLoop.run` turns both into :class:`~cdpr_sym.errors.NoSolution`. The
+library is compiled with the system C compiler and cached by the SHA-256 of its source.
 """
 
 from __future__ import annotations
@@ -27,6 +31,7 @@ import numpy as np
 
 from cdpr_sym.codegen.cache import compile_cached
 from cdpr_sym.control.laws import ControlLaw
+from cdpr_sym.errors import NoSolution
 from cdpr_sym.robot import RobotSpec
 from cdpr_sym.sim.tension_stage import SATURATION_MU
 
@@ -40,7 +45,31 @@ static const double cl_lo[CL_M] = {{{LO}}};
 static const double cl_hi[CL_M] = {{{HI}}};
 static const double cl_mid[CL_M] = {{{MID}}};
 static const double cl_mu = {MU};
+#define CL_BOUND_TOL {BOUND_TOL}
+#define CL_RES_RTOL {RES_RTOL}
+#define CL_FLOOR {FLOOR}
 
+/* The acceptance test of cdpr_sym.tension.problem.check_solution: f within CL_BOUND_TOL of
+   the limits (then clipped onto them) and |W f - w| <= RES_RTOL max(|w|, CL_FLOOR). */
+static int cl_accept(const double *w_mat, const double *wrench, double *f) {{
+  double res2 = 0.0, w2 = 0.0, scale;
+  int i, j;
+  for (j = 0; j < CL_M; ++j) {{
+    if (!isfinite(f[j]) || f[j] < cl_lo[j] - CL_BOUND_TOL || f[j] > cl_hi[j] + CL_BOUND_TOL)
+      return 0;
+    f[j] = f[j] < cl_lo[j] ? cl_lo[j] : (f[j] > cl_hi[j] ? cl_hi[j] : f[j]);
+  }}
+  for (i = 0; i < 6; ++i) {{
+    double a = -wrench[i];
+    for (j = 0; j < CL_M; ++j) a += w_mat[i + 6 * j] * f[j];
+    res2 += a * a;
+    w2 += wrench[i] * wrench[i];
+  }}
+  scale = sqrt(w2) > CL_FLOOR ? sqrt(w2) : CL_FLOOR;
+  return sqrt(res2) <= CL_RES_RTOL * scale;
+}}
+
+/* 0: exact tensions, 1: closest feasible (saturated), -1: no checked tensions found. */
 static int cl_tensions(const double *w_mat, const double *wrench, double *f) {{
   double ones[CL_M], lo[CL_M + 6], hi[CL_M + 6], d[CL_M + 6], f0[CL_M + 6], fe[CL_M + 6];
   double wext[6 * (CL_M + 6)];
@@ -49,7 +78,7 @@ static int cl_tensions(const double *w_mat, const double *wrench, double *f) {{
   for (j = 0; j < CL_M; ++j) ones[j] = 1.0;
   status = ct_qp(CL_M, w_mat, wrench, cl_lo, cl_hi, ones, cl_mid, CT_TOL, 20 * CL_M + 20, f,
                  active, 0);
-  if (status == 0) return 0;
+  if (status == 0 && cl_accept(w_mat, wrench, f)) return 0;
   /* closest feasible: [W, -I] [f; s] = w, weights [mu..., 1...], s free */
   memset(wext, 0, sizeof wext);
   memcpy(wext, w_mat, sizeof(double) * 6 * CL_M);
@@ -60,9 +89,13 @@ static int cl_tensions(const double *w_mat, const double *wrench, double *f) {{
   for (j = CL_M; j < CL_M + 6; ++j) {{
     lo[j] = -INFINITY; hi[j] = INFINITY; d[j] = 1.0; f0[j] = 0.0;
   }}
-  ct_qp(CL_M + 6, wext, wrench, lo, hi, d, f0, CT_TOL, 20 * (CL_M + 6) + 20, fe, active, 0);
-  for (j = 0; j < CL_M; ++j)
+  status = ct_qp(CL_M + 6, wext, wrench, lo, hi, d, f0, CT_TOL, 20 * (CL_M + 6) + 20, fe,
+                 active, 0);
+  if (status != 0) return -1;
+  for (j = 0; j < CL_M; ++j) {{
+    if (!isfinite(fe[j])) return -1;
     f[j] = fe[j] < cl_lo[j] ? cl_lo[j] : (fe[j] > cl_hi[j] ? cl_hi[j] : fe[j]);
+  }}
   return 1;
 }}
 
@@ -87,7 +120,12 @@ CASADI_SYMBOL_EXPORT int cdpr_closed_loop(int steps, double dt, const double *x0
     res[0] = wrench; res[1] = w_mat; res[2] = theta_next;
     if (cl_law(arg, res, iw, work, 0)) return -(k + 1);
     memcpy(theta, theta_next, sizeof theta);
+    for (i = 0; i < 6; ++i)
+      if (!isfinite(wrench[i])) return -(k + 1);
+    for (i = 0; i < 6 * CL_M; ++i)
+      if (!isfinite(w_mat[i])) return -(k + 1);
     sat_log[k] = cl_tensions(w_mat, wrench, f);
+    if (sat_log[k] < 0) return k + 1;
     memcpy(f_log + CL_M * k, f, sizeof f);
     if (w_log) memcpy(w_log + CL_NLOG * k, theta, sizeof(double) * CL_NLOG);
     arg[0] = x; arg[1] = f; arg[2] = &dt;
@@ -113,7 +151,14 @@ def closed_loop_source(spec: RobotSpec, law: ControlLaw, plant_step: ca.Function
     """The C source of the closed loop of one robot, control law and plant."""
     from cdpr_sym.tension.csolver import SOLVER_C
     from cdpr_sym.tension.fast import DEPENDENT_TOL, TOL
-    from cdpr_sym.tension.problem import EULER_TOL, RANK_RTOL
+    from cdpr_sym.tension.problem import (
+        BOUND_RTOL,
+        EULER_TOL,
+        RANK_RTOL,
+        RES_RTOL,
+        force_scale,
+        wrench_floor,
+    )
 
     fl = law.function
     cl_law = ca.Function("cl_law", fl.sx_in(), fl.call(fl.sx_in()), fl.name_in(), fl.name_out())
@@ -142,6 +187,9 @@ def closed_loop_source(spec: RobotSpec, law: ControlLaw, plant_step: ca.Function
         HI=_c_array(spec.fmax),
         MID=_c_array(0.5 * (spec.fmin + spec.fmax)),
         MU=repr(SATURATION_MU),
+        BOUND_TOL=repr(BOUND_RTOL * force_scale(spec.fmin, spec.fmax)),
+        RES_RTOL=repr(RES_RTOL),
+        FLOOR=repr(wrench_floor(spec)),
     )
     header = (
         f"/* Closed loop of robot '{spec.name}' with controller '{law.name}', generated by "
@@ -208,8 +256,17 @@ class CompiledLoop:
             None if w_log is None else w_log.ctypes.data,
             theta_end.ctypes.data,
         )
-        if status != 0:
-            raise FloatingPointError(
-                f"the simulated state diverged at t = {(-status) * dt:.3f} s (compiled loop)"
+        if status < 0:
+            from cdpr_sym.sim.closed_loop import diverged
+
+            k = -status - 1  # x_log[k] is the last finite state
+            raise diverged(
+                k * dt, x_log[k], "the state, the commanded wrench or W(q) is not finite"
+            )
+        if status > 0:
+            raise NoSolution(
+                f"the simulation stopped at t = {(status - 1) * dt:.6g} s: no tensions found "
+                "(the tension solver and its closest-feasible fallback both failed; compiled "
+                "loop)"
             )
         return x_log, f_log, sat.astype(bool), w_log, theta_end

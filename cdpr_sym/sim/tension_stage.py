@@ -12,6 +12,14 @@ and the step counts as saturated. It is posed for the same solver with the slack
 as extra unbounded variables, [W, -I] [f; s] = w_c with weights [mu, ..., 1, ...]: always
 feasible, and the tiny mu = 1e-9 only picks the tensions nearest the midpoint among the
 least-squares minimisers.
+
+Every tension vector applied has been checked here: an optimal answer of the first problem
+only when it passes the acceptance test of :func:`cdpr_sym.tension.problem.check_solution`
+(within BOUND_RTOL of the limits, then clipped; |W f - w_c| <= RES_RTOL max(|w_c|, m g));
+otherwise the closest-feasible answer, clipped onto the limits, only when that solver reports
+it optimal. When neither holds (a solver failure, not a saturation) :class:`TensionStage`
+raises :class:`~cdpr_sym.errors.NoSolution`: a step is never run with made-up (e.g. zero)
+tensions.
 """
 
 from __future__ import annotations
@@ -20,9 +28,18 @@ import ctypes
 
 import numpy as np
 
+from cdpr_sym.errors import NoSolution
 from cdpr_sym.robot import RobotSpec
 from cdpr_sym.tension.fast import TOL, solve_qp
-from cdpr_sym.tension.problem import OPTIMAL
+from cdpr_sym.tension.problem import (
+    BOUND_RTOL,
+    OPTIMAL,
+    RES_RTOL,
+    check_scale,
+    force_scale,
+    status_name,
+    wrench_floor,
+)
 
 #: Weight of the midpoint term in the closest-feasible (saturated) problem.
 SATURATION_MU = 1e-9
@@ -41,8 +58,11 @@ class TensionStage:
     """
 
     def __init__(self, spec: RobotSpec, backend: str = "auto", model=None) -> None:
+        check_scale(spec)
         m = spec.num_cables
         self.m = m
+        self.bound_tol = BOUND_RTOL * force_scale(spec.fmin, spec.fmax)
+        self.floor = wrench_floor(spec)
         self.fmin = np.ascontiguousarray(spec.fmin, dtype=float)
         self.fmax = np.ascontiguousarray(spec.fmax, dtype=float)
         self.mid = 0.5 * (self.fmin + self.fmax)
@@ -78,17 +98,38 @@ class TensionStage:
     def __call__(self, W: np.ndarray, wrench: np.ndarray) -> tuple[np.ndarray, bool]:
         """(f, saturated): tensions in [fmin, fmax] and whether W f = w_c was unreachable.
 
-        ``W`` is 6 x m (any memory order), ``wrench`` the 6-vector w_c.
+        ``W`` is 6 x m (any memory order), ``wrench`` the 6-vector w_c. Raises NoSolution
+        when no checked tensions were found (see the module docstring).
         """
         m = self.m
         status, f = self._solve(W, wrench, self.fmin, self.fmax, self.ones, self.mid, m)
         if status == OPTIMAL:
-            return f, False
+            fc = self._accept(W, wrench, f)
+            if fc is not None:
+                return fc, False
         self.w_ext[:, :m] = W
-        _, f = self._solve(
+        status_ext, fe = self._solve(
             self.w_ext, wrench, self.lo_ext, self.hi_ext, self.d_ext, self.f0_ext, m + 6
         )
-        return np.clip(f[:m], self.fmin, self.fmax), True
+        if status_ext != OPTIMAL or not np.all(np.isfinite(fe[:m])):
+            raise NoSolution(
+                f"no tensions found: the tension solver returned {_name(status)} and the "
+                f"closest-feasible problem {_name(status_ext)} (wrench {np.round(wrench, 6)})"
+            )
+        return np.clip(fe[:m], self.fmin, self.fmax), True
+
+    def _accept(self, W: np.ndarray, wrench: np.ndarray, f: np.ndarray) -> np.ndarray | None:
+        """f clipped onto the limits when it passes the acceptance test, else None."""
+        wrench = np.ravel(wrench)
+        if not np.all(np.isfinite(f)):
+            return None
+        if max(np.max(self.fmin - f), np.max(f - self.fmax)) > self.bound_tol:
+            return None
+        fc = np.clip(f, self.fmin, self.fmax)
+        scale = max(float(np.linalg.norm(wrench)), self.floor)
+        if np.linalg.norm(np.asarray(W) @ fc - wrench) > RES_RTOL * scale:
+            return None
+        return fc
 
     def _solve(self, W, wrench, lo, hi, d, f0, n):
         if self._qp is None:
@@ -120,3 +161,7 @@ class TensionStage:
                 self._pointers[key] = (ptr, arr)
             return ptr
         return ptr[0]
+
+
+def _name(code: int) -> str:
+    return f"status {code} ({status_name(code) if code >= 0 else 'not converged'})"

@@ -23,9 +23,13 @@
 
   ``q, qd, qdd, w_ext`` are 6-vectors (rows of n x 6 in the batch; ``qd, qdd, w_ext`` may be
   NULL for zero), ``objective`` 0 = midpoint, 1 = min-norm; W is 6 x m column-major
-  (W[r + 6 j]). The return value (or ``status``) is 0 optimal, 1 infeasible, 2 singular,
-  -1 iteration limit; ``f`` and ``residual`` (|W f - w_c|) are NaN unless optimal; ``active``
-  is -1/+1 at fmin/fmax (optimal) or the conflicting limits (infeasible).
+  (W[r + 6 j]). Any m >= 6 (the work memory is allocated per call). The return value (or
+  ``status``; the batch functions return 0 when every problem is optimal, else the first
+  non-zero status) is one of :data:`STATUS_CODES`; ``f`` and ``residual`` (|W f - w_c|) are
+  NaN unless optimal; ``active`` is -1/+1 at fmin/fmax (optimal) or the conflicting limits
+  (infeasible). A negative status is no answer at all: never apply ``f``
+  (:class:`~cdpr_sym.tension.solver.TensionSolver` retries such poses with the numpy and
+  then the reference solver).
 
 :class:`CTension` compiles the file with the system C compiler (``cc``, or ``$CC``) into a
 cached shared library (:func:`compile_shared`) and calls it through ctypes.
@@ -44,14 +48,26 @@ from cdpr_sym.robot import RobotSpec
 from cdpr_sym.tension.fast import DEPENDENT_TOL, TOL
 from cdpr_sym.tension.problem import EULER_TOL, RANK_RTOL
 
+#: Every status code of the C solver (``<name>_tension``, ``<name>_tension_qp`` and their
+#: batches, and ``ct_qp`` in the closed loop of :mod:`cdpr_sym.sim.compiled`).
+STATUS_CODES = {
+    0: "optimal: tensions within the violation tolerance of the limits, W f = w_c by an "
+    "exact solve of the final active set",
+    1: "infeasible: a Farkas certificate that no f within the limits has W f = w_c "
+    "(active: the conflicting limits)",
+    2: "singular: phi = +-pi/2 (P(q) singular), a non-finite w_c or W, or rank W < 6",
+    -1: "not converged: the iteration limit, a breakdown of the Cholesky factorisation, or a "
+    "pose on the boundary of the feasible set within rounding (the most violated limit "
+    "depends on the active ones but the Farkas bound cannot prove infeasibility)",
+    -2: "invalid arguments: fewer than 6 cables",
+    -3: "out of memory for the work arrays",
+}
+
 SOLVER_C = r"""
 /* ---- dual active-set tension solver (Goldfarb-Idnani on W f = w, lo <= f <= hi) ---------- */
 #include <math.h>
+#include <stdlib.h>
 #include <string.h>
-
-#ifndef CT_MAXM
-#define CT_MAXM 64
-#endif
 
 /* In-place Cholesky factor (lower triangle) of the SPD 6x6 matrix s (row-major). 0 if PD. */
 static int ct_chol_factor6(double *s) {
@@ -142,23 +158,59 @@ static void ct_gram(int m, const double *w, const double *dinv, const signed cha
   }
 }
 
+/* Work memory of ct_qp_work for m cables: 12 m doubles and 2 m flags, one allocation. */
+static int ct_qp_work(int m, const double *w_mat, const double *wrench, const double *lo_in,
+                      const double *hi_in, const double *d_in, const double *f0_in, double tol,
+                      int max_iter, double *f_out, signed char *active_out, int *iter_out,
+                      double *work, signed char *flags);
+
+/* The QP for any m >= 6: allocates the work memory (heap; m is unbounded) and frees it.
+   Status codes (CT_STATUS_DOC in csolver.py):
+    0 optimal: f_out holds tensions within tol of the limits, W f = w by an exact solve;
+    1 infeasible: a Farkas certificate (active_out: the conflicting limits);
+    2 singular: a non-finite w or W, or rank W < 6;
+   -1 not converged: iteration limit, a breakdown of the factorisation, or a pose on the
+      boundary of the feasible set within rounding (the violated limit depends on the active
+      ones but the Farkas bound cannot prove infeasibility); decide it another way;
+   -2 invalid arguments: m < 6;
+   -3 out of memory.
+   f_out is NaN unless the status is 0. */
 static int ct_qp(int m, const double *w_mat, const double *wrench, const double *lo_in,
                  const double *hi_in, const double *d_in, const double *f0_in, double tol,
                  int max_iter, double *f_out, signed char *active_out, int *iter_out) {
-  double fscale = 0.0, dsum = 0.0, lmin, lmax;
-  double lo[CT_MAXM], hi[CT_MAXM], d[CT_MAXM], dinv[CT_MAXM], f0[CT_MAXM], f[CT_MAXM];
-  double u[CT_MAXM], z[CT_MAXM], r[CT_MAXM], wt_nu[CT_MAXM];
-  double w[6], s[36], rhs[6], lam[6], x[6], nu[6];
-  signed char act[CT_MAXM];
-  int i, j, k, p = -1, it = 0;
-  double sp = 0.0, up = 0.0;
-
-  if (m < 6 || m > CT_MAXM) return -2;
+  double *work;
+  signed char *flags;
+  int j, status;
   if (iter_out) *iter_out = 0;
+  if (m < 6) return -2;
   for (j = 0; j < m; ++j) {
     f_out[j] = NAN;
     if (active_out) active_out[j] = 0;
   }
+  work = (double *)malloc(sizeof(double) * 12 * (size_t)m + 2 * (size_t)m);
+  if (!work) return -3;
+  flags = (signed char *)(work + 12 * (size_t)m);
+  status = ct_qp_work(m, w_mat, wrench, lo_in, hi_in, d_in, f0_in, tol, max_iter, f_out,
+                      active_out, iter_out, work, flags);
+  free(work);
+  if (status != 0)
+    for (j = 0; j < m; ++j) f_out[j] = NAN;
+  return status;
+}
+
+static int ct_qp_work(int m, const double *w_mat, const double *wrench, const double *lo_in,
+                      const double *hi_in, const double *d_in, const double *f0_in, double tol,
+                      int max_iter, double *f_out, signed char *active_out, int *iter_out,
+                      double *work, signed char *flags) {
+  double fscale = 0.0, dsum = 0.0, lmin, lmax;
+  double *lo = work, *hi = work + m, *d = work + 2 * m, *dinv = work + 3 * m;
+  double *f0 = work + 4 * m, *f = work + 5 * m, *u = work + 6 * m, *z = work + 7 * m;
+  double *r = work + 8 * m, *wt_nu = work + 9 * m, *ones = work + 10 * m, *base = work + 11 * m;
+  double w[6], s[36], rhs[6], lam[6], x[6], nu[6];
+  signed char *act = flags, *none = flags + m;
+  int i, j, k, p = -1, it = 0;
+  double sp = 0.0, up = 0.0;
+
   for (j = 0; j < m; ++j) {
     if (isfinite(lo_in[j]) && fabs(lo_in[j]) > fscale) fscale = fabs(lo_in[j]);
     if (isfinite(hi_in[j]) && fabs(hi_in[j]) > fscale) fscale = fabs(hi_in[j]);
@@ -183,8 +235,7 @@ static int ct_qp(int m, const double *w_mat, const double *wrench, const double 
   /* rank: eigenvalues of A = W W^T, after the sufficient test of rank_deficient():
      1 / tr A^-1 > 2 rtol^2 tr A (tr A^-1 = |L^-1|_F^2 from the Cholesky factor L) */
   {
-    signed char none[CT_MAXM];
-    double ones[CT_MAXM], chol[36], trace = 0.0, inv_trace = 0.0;
+    double chol[36], trace = 0.0, inv_trace = 0.0;
     int clear = 0;
     for (j = 0; j < m; ++j) {
       none[j] = 0;
@@ -324,7 +375,6 @@ static int ct_qp(int m, const double *w_mat, const double *wrench, const double 
   }
   /* polish: exact solution of the final active set */
   {
-    double base[CT_MAXM];
     for (j = 0; j < m; ++j)
       base[j] = act[j] == 0 ? f0[j] : (act[j] > 0 ? lo[j] : hi[j]);
     ct_gram(m, w_mat, dinv, act, s);
