@@ -28,7 +28,8 @@ symbol                         inputs                                         ou
 
 ``<name>_tension`` is the fast tension solver (:mod:`cdpr_sym.tension.symbolic`): the dual
 active-set method for the midpoint objective with a fixed number of steps, status 0 optimal,
-1 infeasible, 2 singular (f is zero unless optimal).
+1 infeasible, 2 singular, -1 not converged (f is zero unless optimal: read status first; the
+codes are described in :mod:`cdpr_sym.tension.symbolic`).
 
 Every symbol ``f`` also has ``f_batch(n, arg, res)`` (n points in one call) and the library has
 ``<name>_robot_digest()``.

@@ -117,7 +117,10 @@ def diverged(t: float, x: np.ndarray, what: str) -> NoSolution:
     state, at t)."""
     reason = what
     if np.all(np.isfinite(x[:6])) and abs(np.cos(x[4])) <= 1e-3:
-        reason += " (the pose is at phi = +-pi/2 within 1e-3, where the Euler-rate matrix P(q) is singular)"
+        reason += (
+            " (the pose is within 1e-3 of phi = +-pi/2, where the Euler-rate matrix P(q) is "
+            "singular)"
+        )
     return NoSolution(f"the simulation diverged at t = {t:.6g} s: {reason}")
 
 

@@ -11,10 +11,20 @@ step). Inputs and the w_c they define are those of :class:`~cdpr_sym.tension.pro
 Outputs (dense):
 
 ``f`` (m)
-    Tensions [N] when ``status`` is 0, else zeros (read ``status`` first).
+    Tensions [N] when ``status`` is 0, else zeros: not a force to apply (read ``status``
+    first; zeros rather than NaN keep the generated batch outputs comparable).
 ``status`` (1)
-    0 optimal, 1 infeasible, 2 singular (phi = +-pi/2, or W not certified full-rank, see
-    below), -1 not finished within ``iterations`` steps (or a breakdown).
+    0 optimal: the answer passed the acceptance test of
+    :func:`~cdpr_sym.tension.problem.check_solution` (tensions within BOUND_RTOL fscale of
+    the limits, then clipped onto them; |W f - w_c| <= RES_RTOL max(|w_c|, m g));
+    1 infeasible: a Farkas certificate (``active``: the conflicting limits);
+    2 singular: phi = +-pi/2, a non-finite w_c, or W not certified full-rank (see below);
+    -1 not converged: not finished within ``iterations`` steps, a breakdown of the Cholesky
+    factorisation, a pose on the boundary of the feasible set within rounding (the most
+    violated limit depends on the active ones and the Farkas bound cannot prove
+    infeasibility: this is the -1 found just outside the feasible set), or an answer that
+    failed the acceptance test. Decide such a pose another way (e.g.
+    :class:`~cdpr_sym.tension.solver.TensionSolver`).
 ``residual`` (1)
     |W f - w_c| when optimal, else 0.
 ``active`` (m)
@@ -36,7 +46,14 @@ import casadi as ca
 import numpy as np
 
 from cdpr_sym.tension.fast import DEPENDENT_TOL, TOL
-from cdpr_sym.tension.problem import EULER_TOL, RANK_RTOL, CableWrench
+from cdpr_sym.tension.problem import (
+    BOUND_RTOL,
+    EULER_TOL,
+    RANK_RTOL,
+    RES_RTOL,
+    CableWrench,
+    wrench_floor,
+)
 
 INF = float("inf")
 
@@ -152,6 +169,7 @@ def tension_function(
     m = spec.num_cables
     name = name or f"{spec.name}_tension"
     iterations = default_iterations(m) if iterations is None else iterations
+    floor = wrench_floor(spec)
     lo_np, hi_np = np.asarray(spec.fmin, float), np.asarray(spec.fmax, float)
     finite = np.abs(np.concatenate([lo_np[np.isfinite(lo_np)], hi_np[np.isfinite(hi_np)]]))
     fscale = float(finite.max()) if finite.size and finite.max() > 0 else 1.0
@@ -185,7 +203,11 @@ def tension_function(
         ca.logic_and(chol_ok, inv_trace > 0),
         1.0 / inv_trace > 2.0 * RANK_RTOL**2 * ca.trace(a_mat),
     )
+    finite_w = ca.SX(1)
+    for i in range(6):
+        finite_w = ca.logic_and(finite_w, ca.fabs(w_s[i]) < INF)  # false for NaN and inf
     singular = ca.logic_or(ca.fabs(ca.cos(q[4])) <= EULER_TOL, ca.logic_not(clear))
+    singular = ca.logic_or(singular, ca.logic_not(finite_w))
     s0 = _gram(w_mat, dinv)
     lam, pd0 = _chol_solve(s0, w_s - w_mat @ f0)
     f_init = f0 + dinv * (w_mat.T @ lam)
@@ -308,13 +330,22 @@ def tension_function(
     dinv_f = dinv * free
     lam, pd = _chol_solve(_gram(wm, dinv_f), fs["w"] - wm @ base)
     f_fin = (base + dinv_f * (wm.T @ lam)) * fscale
-    optimal = ca.logic_and(flag == DONE, pd)
+    # the acceptance test of check_solution: bounds within BOUND_RTOL (in units of fscale),
+    # then clipped; the residual of the clipped tensions
+    inside = ca.logic_and(
+        ca.mmax(lo * fscale - f_fin) <= BOUND_RTOL * fscale,
+        ca.mmax(f_fin - hi * fscale) <= BOUND_RTOL * fscale,
+    )
+    f_fin = ca.fmin(ca.fmax(f_fin, lo * fscale), hi * fscale)
+    res_vec = wm @ f_fin - fs["w"] * fscale
+    scale = ca.fmax(ca.norm_2(fs["w"] * fscale), floor)
+    accepted = ca.logic_and(inside, ca.norm_2(res_vec) <= RES_RTOL * scale)
+    optimal = ca.logic_and(ca.logic_and(flag == DONE, pd), accepted)
     status = ca.if_else(
         optimal,
         0,
         ca.if_else(flag == INFEASIBLE_FLAG, 1, ca.if_else(flag == SINGULAR_FLAG, 2, -1)),
     )
-    res_vec = wm @ f_fin - fs["w"] * fscale
     residual = ca.if_else(optimal, ca.norm_2(res_vec), 0)
     f_out = ca.if_else(optimal, f_fin, ca.SX.zeros(m))
     active = ca.if_else(optimal, -act, ca.if_else(flag == INFEASIBLE_FLAG, fs["conflict"], 0))
