@@ -6,11 +6,14 @@ Criteria:
     The platform at rest is held against gravity with every tension within its limits: there
     is f with W(q) f = H^-T G(q) and fmin <= f <= fmax (paper eqs 11-13). Decided by the fast
     dual active-set solver (:mod:`cdpr_sym.tension.fast`), which is exact up to a violation
-    tolerance of 1e-9 fmax.
+    tolerance of 1e-9 fmax, each feasible verdict checked by the acceptance test of
+    :func:`~cdpr_sym.tension.problem.check_solution`; badly scaled limits are refused
+    (:func:`~cdpr_sym.tension.problem.check_scale`).
 ``wrench-closure``
-    The cables positively span the wrench space: rank W = 6 and some f > 0 has W f = 0
-    (:func:`cdpr_sym.tension.structure.wrench_closure`); independent of the limits and of
-    gravity.
+    The cables positively span the wrench space: rank W = 6 and some f with
+    1 <= f_i <= CLOSURE_RATIO = 1e6 has W f = 0 (a tension ratio of at most 1e6,
+    :func:`cdpr_sym.tension.structure.wrench_closure`, each verdict checked by its
+    certificate); independent of the limits and of gravity.
 
 The poses are evaluated in chunks, on all cores (a ``multiprocessing`` pool of
 ``os.cpu_count()`` processes) when there are enough of them.
@@ -29,8 +32,8 @@ import numpy as np
 
 from cdpr_sym.errors import InputError
 from cdpr_sym.robot import RobotSpec
-from cdpr_sym.tension import fast
-from cdpr_sym.tension.problem import OPTIMAL, static_wrench, wrench_matrices
+from cdpr_sym.tension.problem import OPTIMAL, check_scale, static_wrench, wrench_matrices
+from cdpr_sym.tension.solver import TensionSolver
 from cdpr_sym.tension.structure import wrench_closure
 
 CRITERIA = ("wrench-feasible", "wrench-closure")
@@ -100,23 +103,21 @@ def grid_poses(x: np.ndarray, y: np.ndarray, z: np.ndarray, orientation: np.ndar
 
 
 def evaluate(spec: RobotSpec, poses: np.ndarray, criterion: str) -> np.ndarray:
-    """The criterion at each pose (N, 6), in this process; boolean array (N,)."""
+    """The criterion at each pose (N, 6), in this process; boolean array (N,).
+
+    Every pose counted inside has passed an explicit check: wrench-feasible poses the
+    acceptance test of :class:`~cdpr_sym.tension.solver.TensionSolver` (bounds, then
+    |W f - w_c| <= RES_RTOL max(|w_c|, m g)), wrench-closure poses
+    :func:`~cdpr_sym.tension.structure.closure_certificate`. A pose no solver could decide
+    (not converged) counts as outside.
+    """
     w_mat = wrench_matrices(spec, poses)
     if criterion == "wrench-closure":
         return wrench_closure(w_mat)
     if criterion != "wrench-feasible":
         raise InputError(f"unknown criterion {criterion!r} (expected {', '.join(CRITERIA)})")
-    mid = 0.5 * (spec.fmin + spec.fmax)
-    sol = fast.solve_qp(w_mat, static_wrench(spec, poses), spec.fmin, spec.fmax, 1.0, mid)
-    stuck = np.flatnonzero(sol.status < 0)
-    if stuck.size:  # never observed; decided by the reference solver
-        from cdpr_sym.tension.reference import ReferenceSolver
-
-        st, _ = ReferenceSolver(spec.fmin, spec.fmax).solve_batch(
-            w_mat[stuck], static_wrench(spec, poses[stuck]), np.ones(spec.num_cables), mid
-        )
-        sol.status[stuck] = st
-    return sol.status == OPTIMAL
+    result = TensionSolver(spec).solve_matrices(w_mat, static_wrench(spec, poses))
+    return result.status == OPTIMAL
 
 
 def _task(args: tuple[RobotSpec, np.ndarray, str]) -> np.ndarray:
@@ -155,6 +156,8 @@ def compute(
     """
     if criterion not in CRITERIA:
         raise InputError(f"unknown criterion {criterion!r} (expected {', '.join(CRITERIA)})")
+    if criterion == "wrench-feasible":
+        check_scale(spec)
     orientation = np.asarray(orientation, dtype=float).ravel()
     start = time.perf_counter()
     poses = grid_poses(x, y, z, orientation)
