@@ -189,7 +189,11 @@ class TensionResult:
             if status == NOT_CONVERGED:
                 return "not converged: the solver stopped without an answer that passes its checks"
             if not np.all(np.isfinite(self.wrench[i])):
-                return "the required wrench w_c is not finite"
+                shown = ", ".join(f"{v:.6g}" for v in self.wrench[i])
+                return (
+                    f"the required wrench w_c = [{shown}] is not finite "
+                    "(H^-T (M q'' + C q' + G) - w_ext overflows double precision)"
+                )
             return "the wrench matrix W(q) has rank < 6 (a singular pose)"
         lows = [j + 1 for j in np.flatnonzero(act < 0)]
         highs = [j + 1 for j in np.flatnonzero(act > 0)]
