@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from cdpr_sym.tension.problem import (
     INFEASIBLE,
+    NOT_CONVERGED,
     OBJECTIVES,
     OPTIMAL,
     SINGULAR,
@@ -29,6 +30,7 @@ from cdpr_sym.tension.solver import METHODS, TensionSolver
 __all__ = [
     "INFEASIBLE",
     "METHODS",
+    "NOT_CONVERGED",
     "OBJECTIVES",
     "OPTIMAL",
     "SINGULAR",

@@ -51,6 +51,9 @@ from cdpr_sym.tension.problem import (
 
 #: Default tolerance on a limit violation, relative to the largest finite tension limit.
 TOL = 1e-9
+#: The tolerance of a second attempt on poses the first one left undecided (poses on the
+#: boundary of the feasible set within rounding), far below the acceptance test's BOUND_RTOL.
+RETRY_TOL = 1e-8
 #: p is linearly dependent on the active limits when 1 - leverage_p <= DEPENDENT_TOL.
 DEPENDENT_TOL = 1e-10
 

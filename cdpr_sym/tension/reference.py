@@ -97,6 +97,8 @@ class ReferenceSolver:
                 # OPTIMAL_INACCURATE ("AlmostSolved") is accepted as optimal; the tests bound
                 # its distance to the exact solution.
                 warnings.simplefilter("ignore", UserWarning)
+                # cvxpy evaluates the objective at a diverged iterate as well (overflow)
+                warnings.simplefilter("ignore", RuntimeWarning)
                 self.problem.solve(solver=cp.CLARABEL, warm_start=False, **CLARABEL_SETTINGS)
         except cp.error.SolverError:
             return NOT_CONVERGED, np.full(self.lo.size, np.nan)
@@ -108,7 +110,7 @@ class ReferenceSolver:
             # tolerances); the property tests confirm these verdicts by an LP
             return INFEASIBLE, np.full(self.lo.size, np.nan)
         # user_limit, solver errors, ...: Clarabel reached no verdict
-        return _undecided(w_mat, wrench, self.lo, self.hi), np.full(self.lo.size, np.nan)
+        return lp_decide(w_mat, wrench, self.lo, self.hi), np.full(self.lo.size, np.nan)
 
     def solve_batch(
         self, w_mat: np.ndarray, wrench: np.ndarray, weights: np.ndarray, reference: np.ndarray
@@ -138,7 +140,7 @@ def solve_clarabel(
     (6) x nonnegative cone (2m). Returns the status and the tensions (NaN unless optimal):
     Solved / AlmostSolved are optimal (checked by the caller), (Almost)PrimalInfeasible
     infeasible; anything else (iteration limit, numerical error, ...) is decided by an LP
-    (:func:`_undecided`): infeasible or NOT_CONVERGED.
+    (:func:`lp_decide`): infeasible or NOT_CONVERGED.
     """
     import clarabel
     from scipy import sparse
@@ -168,23 +170,34 @@ def solve_clarabel(
         return OPTIMAL, np.asarray(solution.x) * scale
     if name in ("PrimalInfeasible", "AlmostPrimalInfeasible"):
         return INFEASIBLE, np.full(m, np.nan)
-    return _undecided(w_mat, wrench, lo, hi), np.full(m, np.nan)
+    return lp_decide(w_mat, wrench, lo, hi), np.full(m, np.nan)
 
 
-def _undecided(w_mat: np.ndarray, wrench: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> int:
-    """The status of a pose Clarabel left undecided (iteration limit, numerical error):
-    INFEASIBLE when an LP (scipy.optimize.linprog, HiGHS, in units of fscale) proves that no
-    f in [lo, hi] has W f = w, else NOT_CONVERGED (feasible, but no optimum was found).
-    Near the boundary of the feasible set Clarabel's homogeneous embedding can stall."""
+def lp_decide(w_mat: np.ndarray, wrench: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> int:
+    """The status of a pose Clarabel left undecided (iteration limit, numerical error).
+
+    Near the boundary of the feasible set Clarabel's homogeneous embedding can stall. An LP
+    (scipy.optimize.linprog, HiGHS, in units of fscale) gives the margin
+    t* = max t s.t. W f = w, lo + t <= f <= hi - t: INFEASIBLE when t* < -TOL fscale (no f
+    within the fast solver's violation tolerance TOL = 1e-9 fscale of the limits), else
+    NOT_CONVERGED (feasible within that tolerance, but no optimum was found).
+    """
     from scipy.optimize import linprog
+
+    from cdpr_sym.tension.fast import TOL
 
     scale = _limits_scale(lo, hi)
     m = lo.size
+    eye = np.eye(m)
     res = linprog(
-        np.zeros(m),
-        A_eq=np.asarray(w_mat, dtype=float),
+        np.r_[np.zeros(m), -1.0],
+        A_ub=np.block([[-eye, np.ones((m, 1))], [eye, np.ones((m, 1))]]),
+        b_ub=np.r_[-lo, hi] / scale,
+        A_eq=np.hstack([np.asarray(w_mat, dtype=float), np.zeros((6, 1))]),
         b_eq=np.asarray(wrench, dtype=float) / scale,
-        bounds=list(zip(lo / scale, hi / scale, strict=True)),
+        bounds=[(None, None)] * (m + 1),
         method="highs",
     )
-    return INFEASIBLE if res.status == 2 else NOT_CONVERGED
+    if res.status == 2 or (res.status == 0 and res.x[-1] < -TOL):
+        return INFEASIBLE
+    return NOT_CONVERGED

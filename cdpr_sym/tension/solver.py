@@ -204,6 +204,23 @@ class TensionSolver:
         status, f, active = sol.status.astype(np.int8), sol.f, sol.active
         info["iterations"] = sol.iterations
         stuck = np.flatnonzero(status < 0)
+        if stuck.size:
+            # A pose on the boundary within rounding stalls (the violated limit depends on the
+            # active ones): once more with the violation tolerance RETRY_TOL (the answer is
+            # still checked against BOUND_RTOL and RES_RTOL).
+            again = fast.solve_qp(
+                w_mat[stuck],
+                wrench[stuck],
+                spec.fmin,
+                spec.fmax,
+                obj.weights,
+                obj.reference,
+                tol=fast.RETRY_TOL,
+                wrench_floor=self.floor,
+            )
+            status[stuck], f[stuck], active[stuck] = again.status, again.f, again.active
+            info["retried"] = int(stuck.size)
+            stuck = np.flatnonzero(status < 0)
         info["fallback"] = int(stuck.size)
         if stuck.size:
             st, fs = self._reference_solver().solve_batch(
@@ -231,6 +248,11 @@ class TensionSolver:
             "no fallback decided the pose"
         )
         status[stopped] = NOT_CONVERGED
+        reasons[(status == NOT_CONVERGED) & ~stopped] = (
+            "not converged: no solver reached an answer that passes its checks (a pose on the "
+            "boundary of the feasible set within the tolerance 1e-9 fscale, or badly "
+            "conditioned)"
+        )
         good = np.flatnonzero(status == OPTIMAL)
         f = np.array(f, dtype=float)
         if good.size:
@@ -241,6 +263,10 @@ class TensionSolver:
             status[good[~ok]] = NOT_CONVERGED
             reasons[good[~ok]] = why[~ok]
             info["rejected"] = int(np.count_nonzero(~ok))
+        # an undecided pose may still be provably infeasible: the LP margin of reference.py
+        for i in np.flatnonzero(status == NOT_CONVERGED):
+            if np.all(np.isfinite(wrench[i])) and lp_status(w_mat[i], wrench[i], spec) == INFEASIBLE:
+                status[i], reasons[i] = INFEASIBLE, ""
         optimal = (status == OPTIMAL)[:, None]
         f = np.where(optimal, f, np.nan)
         # binding limits of optimal rows from the tensions, the same rule for every method
@@ -316,6 +342,14 @@ class TensionSolver:
         result = self._result(w_mat, w_c, status, f, active, info)
         self._mark_euler(result, q)
         return result
+
+
+def lp_status(w_mat: np.ndarray, wrench: np.ndarray, spec: RobotSpec) -> int:
+    """INFEASIBLE when the LP margin proves that no f within 1e-9 fscale of the limits has
+    W f = w_c, else NOT_CONVERGED (:func:`cdpr_sym.tension.reference.lp_decide`)."""
+    from cdpr_sym.tension.reference import lp_decide
+
+    return lp_decide(w_mat, wrench, spec.fmin, spec.fmax)
 
 
 def _binding(f: np.ndarray, fmin: np.ndarray, fmax: np.ndarray) -> np.ndarray:

@@ -99,21 +99,27 @@ def wrench_closure_lp(w_mat: np.ndarray, ratio: float | None = None) -> bool:
 
     Solved with scipy.optimize.linprog (HiGHS), objective sum f (any bounded objective would
     do). With ``ratio`` the tensions are also bounded above by it (f in [1, ratio], the
-    criterion of :func:`wrench_closure`); the LP's own answer must pass the certificate check
-    of :func:`closure_certificate`, else the pose counts as not closure.
+    criterion of :func:`wrench_closure`); the LP's own answer must pass
+    :func:`closure_certificate`, else the pose counts as not closure.
     """
+    return bool(_closure_lp(np.asarray(w_mat, dtype=float), ratio)[0])
+
+
+def _closure_lp(w_mat: np.ndarray, ratio: float | None) -> tuple[bool, np.ndarray]:
     from scipy.optimize import linprog
 
-    w_mat = np.asarray(w_mat, dtype=float)
-    if rank(w_mat) < 6:
-        return False
     m = w_mat.shape[1]
+    nan = np.full(m, np.nan)
+    if rank(w_mat) < 6:
+        return False, nan
     res = linprog(
         np.ones(m), A_eq=w_mat, b_eq=np.zeros(6), bounds=[(1.0, ratio)] * m, method="highs"
     )
     if res.status != 0:
-        return False
-    return bool(closure_certificate(w_mat[None], np.asarray(res.x)[None], ratio)[0])
+        return False, nan
+    f = np.asarray(res.x, dtype=float)
+    ok = bool(closure_certificate(w_mat[None], f[None], ratio)[0])
+    return ok, f if ok else nan
 
 
 def closure_certificate(
@@ -140,22 +146,41 @@ def wrench_closure(w_mat: np.ndarray, ratio: float = CLOSURE_RATIO) -> np.ndarra
     A pose is wrench-closure when rank W = 6 and some f with 1 <= f_i <= ``ratio`` has
     W f = 0: the cables positively span the wrench space with a tension ratio
     max f / min f of at most ``ratio`` (default CLOSURE_RATIO = 1e6; without a bound, poses
-    closer to the boundary than that are decided by rounding). Solved as the QP
-    min 1/2 |f|^2 s.t. W f = 0, 1 <= f <= ratio by the fast dual active-set solver: infeasible
-    (with its Farkas certificate) means not closure; an optimal answer counts only when it
-    passes :func:`closure_certificate`; the poses it leaves undecided are decided by
-    :func:`wrench_closure_lp` with the same bounds. The verdict of a pose does not depend on
-    the other poses of the batch.
+    closer to the boundary than that are decided by rounding). See :func:`closure_witness`.
+    """
+    return closure_witness(w_mat, ratio)[0]
+
+
+def closure_witness(
+    w_mat: np.ndarray, ratio: float = CLOSURE_RATIO
+) -> tuple[np.ndarray, np.ndarray]:
+    """Wrench closure of N poses (see :func:`wrench_closure`) and its witnesses.
+
+    Solved as the QP min 1/2 |f|^2 s.t. W f = 0, 1 <= f <= ratio by the fast dual active-set
+    solver: infeasible (with its Farkas certificate) means not closure; an optimal answer
+    counts only when it passes :func:`closure_certificate`; the poses it leaves undecided
+    are decided by the LP of :func:`wrench_closure_lp` with the same bounds, whose answer
+    passes the same check. Each pose is solved in its own units, so its verdict does not
+    depend on the other poses of the batch.
+
+    Returns
+    -------
+    closure : numpy.ndarray
+        (N,) bool.
+    tensions : numpy.ndarray
+        (N, m) the f that proves closure (NaN in the other rows).
     """
     w_mat = np.asarray(w_mat, dtype=float)
     n, _, m = w_mat.shape
     sol = fast.solve_qp(w_mat, np.zeros((n, 6)), np.ones(m), np.full(m, float(ratio)), 1.0, 0.0)
     out = np.zeros(n, dtype=bool)
+    f = np.full((n, m), np.nan)
     good = np.flatnonzero(sol.status == OPTIMAL)
     out[good] = closure_certificate(w_mat[good], sol.f[good], ratio)
+    f[good[out[good]]] = sol.f[good[out[good]]]
     for i in np.flatnonzero((sol.status < 0) | ((sol.status == OPTIMAL) & ~out)):
-        out[i] = wrench_closure_lp(w_mat[i], ratio)
-    return out
+        out[i], f[i] = _closure_lp(w_mat[i], ratio)
+    return out, f
 
 
 def same_sign_kernel(w_mat: np.ndarray) -> bool:
