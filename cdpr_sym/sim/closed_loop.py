@@ -112,14 +112,17 @@ class SimulationResult:
         }
 
 
-def diverged(t: float, x: np.ndarray, what: str) -> NoSolution:
-    """The NoSolution of a run that diverged in the step from time t (x: the last finite
-    state, at t)."""
+def diverged(t: float, poses: np.ndarray, what: str) -> NoSolution:
+    """The NoSolution of a run that diverged in the step from time t; ``poses`` (k, 6+) are
+    the states so far (any row within 1e-3 of phi = +-pi/2 is named as the likely cause)."""
     reason = what
-    if np.all(np.isfinite(x[:6])) and abs(np.cos(x[4])) <= 1e-3:
+    phi = np.asarray(poses, dtype=float).reshape(-1, np.shape(poses)[-1])[:, 4]
+    with np.errstate(invalid="ignore"):
+        near = np.flatnonzero(np.abs(np.cos(phi)) <= 1e-3)
+    if near.size:
         reason += (
-            " (the pose is within 1e-3 of phi = +-pi/2, where the Euler-rate matrix P(q) is "
-            "singular)"
+            f" (the pose was within 1e-3 of phi = +-pi/2 at step {int(near[0])}, where the "
+            "Euler-rate matrix P(q) is singular)"
         )
     return NoSolution(f"the simulation diverged at t = {t:.6g} s: {reason}")
 
@@ -260,7 +263,7 @@ def simulate(
         ctrl()
         c_theta[...] = c_theta_next
         if not (np.all(np.isfinite(c_wrench)) and np.all(np.isfinite(c_w))):
-            raise diverged(k * dt, x, "the commanded wrench w_c or W(q) is not finite")
+            raise diverged(k * dt, q_log[: k + 1], "the commanded wrench w_c or W(q) is not finite")
         try:
             f, saturated = tension(c_w, c_wrench)
         except NoSolution as exc:
@@ -273,7 +276,7 @@ def simulate(
         plant()
         x = p_next[:, 0].copy()
         if not np.all(np.isfinite(x)):
-            raise diverged(k * dt, q_log[k], "the next state is not finite")
+            raise diverged(k * dt, q_log[: k + 1], "the next state is not finite")
         if progress is not None and k % every == 0:
             progress(k / steps)
     wall = time.perf_counter() - start

@@ -261,7 +261,7 @@ class CompiledLoop:
 
             k = -status - 1  # x_log[k] is the last finite state
             raise diverged(
-                k * dt, x_log[k], "the state, the commanded wrench or W(q) is not finite"
+                k * dt, x_log[: k + 1], "the state, the commanded wrench or W(q) is not finite"
             )
         if status > 0:
             raise NoSolution(
