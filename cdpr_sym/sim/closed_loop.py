@@ -32,6 +32,7 @@ from cdpr_sym.sim.buffered import BufferedFunction
 from cdpr_sym.sim.plant import Plant
 from cdpr_sym.sim.scenarios import Scenario
 from cdpr_sym.sim.tension_stage import TensionStage
+from cdpr_sym.tension.problem import check_scale
 
 __all__ = ["CONTROLLERS", "SimulationResult", "nominal_spec", "simulate"]
 
@@ -195,6 +196,7 @@ def simulate(
         Run the loop in Python (casadi Function buffers + the C tension solver) or as one
         generated C function (:mod:`cdpr_sym.sim.compiled`, compiled once and cached).
     """
+    check_scale(spec)  # limits double precision cannot resolve: refused (InputError)
     gains = gains or RNACGains()
     duration = scenario.duration if duration is None else duration
     steps = int(round(duration / dt))

@@ -49,24 +49,8 @@ static const double cl_mu = {MU};
 #define CL_RES_RTOL {RES_RTOL}
 #define CL_FLOOR {FLOOR}
 
-/* The acceptance test of cdpr_sym.tension.problem.check_solution: f within CL_BOUND_TOL of
-   the limits (then clipped onto them) and |W f - w| <= RES_RTOL max(|w|, CL_FLOOR). */
 static int cl_accept(const double *w_mat, const double *wrench, double *f) {{
-  double res2 = 0.0, w2 = 0.0, scale;
-  int i, j;
-  for (j = 0; j < CL_M; ++j) {{
-    if (!isfinite(f[j]) || f[j] < cl_lo[j] - CL_BOUND_TOL || f[j] > cl_hi[j] + CL_BOUND_TOL)
-      return 0;
-    f[j] = f[j] < cl_lo[j] ? cl_lo[j] : (f[j] > cl_hi[j] ? cl_hi[j] : f[j]);
-  }}
-  for (i = 0; i < 6; ++i) {{
-    double a = -wrench[i];
-    for (j = 0; j < CL_M; ++j) a += w_mat[i + 6 * j] * f[j];
-    res2 += a * a;
-    w2 += wrench[i] * wrench[i];
-  }}
-  scale = sqrt(w2) > CL_FLOOR ? sqrt(w2) : CL_FLOOR;
-  return sqrt(res2) <= CL_RES_RTOL * scale;
+  return ct_accept(CL_M, w_mat, wrench, cl_lo, cl_hi, CL_BOUND_TOL, CL_RES_RTOL, CL_FLOOR, f);
 }}
 
 /* 0: exact tensions, 1: closest feasible (saturated), -1: no checked tensions found. */

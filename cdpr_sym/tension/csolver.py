@@ -46,19 +46,28 @@ import numpy as np
 
 from cdpr_sym.robot import RobotSpec
 from cdpr_sym.tension.fast import DEPENDENT_TOL, TOL
-from cdpr_sym.tension.problem import EULER_TOL, RANK_RTOL
+from cdpr_sym.tension.problem import (
+    BOUND_RTOL,
+    EULER_TOL,
+    RANK_RTOL,
+    RES_RTOL,
+    force_scale,
+    wrench_floor,
+)
 
 #: Every status code of the C solver (``<name>_tension``, ``<name>_tension_qp`` and their
 #: batches, and ``ct_qp`` in the closed loop of :mod:`cdpr_sym.sim.compiled`).
 STATUS_CODES = {
-    0: "optimal: tensions within the violation tolerance of the limits, W f = w_c by an "
-    "exact solve of the final active set",
+    0: "optimal: W f = w_c by an exact solve of the final active set; <name>_tension (not the "
+    "generic _qp entries) also applies the acceptance test of check_solution (tensions within "
+    "BOUND_RTOL fscale of the limits, then clipped; |W f - w_c| <= RES_RTOL max(|w_c|, m g))",
     1: "infeasible: a Farkas certificate that no f within the limits has W f = w_c "
     "(active: the conflicting limits)",
     2: "singular: phi = +-pi/2 (P(q) singular), a non-finite w_c or W, or rank W < 6",
-    -1: "not converged: the iteration limit, a breakdown of the Cholesky factorisation, or a "
+    -1: "not converged: the iteration limit, a breakdown of the Cholesky factorisation, a "
     "pose on the boundary of the feasible set within rounding (the most violated limit "
-    "depends on the active ones but the Farkas bound cannot prove infeasibility)",
+    "depends on the active ones but the Farkas bound cannot prove infeasibility), or (in "
+    "<name>_tension) an answer that failed the acceptance test",
     -2: "invalid arguments: fewer than 6 cables",
     -3: "out of memory for the work arrays",
 }
@@ -143,6 +152,28 @@ static void ct_eig_range6(const double *a_in, double *lmin, double *lmax) {
     if (a[7 * p] < *lmin) *lmin = a[7 * p];
     if (a[7 * p] > *lmax) *lmax = a[7 * p];
   }
+}
+
+/* The acceptance test of check_solution (cdpr_sym/tension/problem.py): every f_j finite and
+   within bound_tol of [lo_j, hi_j] (then clipped onto the limits, in place), and
+   |W f - w| <= res_rtol max(|w|, floor). 1 when it passes. */
+static int ct_accept(int m, const double *w_mat, const double *w, const double *lo,
+                     const double *hi, double bound_tol, double res_rtol, double floor,
+                     double *f) {
+  double res2 = 0.0, w2 = 0.0, scale;
+  int i, j;
+  for (j = 0; j < m; ++j) {
+    if (!isfinite(f[j]) || f[j] < lo[j] - bound_tol || f[j] > hi[j] + bound_tol) return 0;
+    f[j] = f[j] < lo[j] ? lo[j] : (f[j] > hi[j] ? hi[j] : f[j]);
+  }
+  for (i = 0; i < 6; ++i) {
+    double a = -w[i];
+    for (j = 0; j < m; ++j) a += w_mat[i + 6 * j] * f[j];
+    res2 += a * a;
+    w2 += w[i] * w[i];
+  }
+  scale = sqrt(w2) > floor ? sqrt(w2) : floor;
+  return sqrt(res2) <= res_rtol * scale;
 }
 
 /* S = sum over free j of dinv_j W_j W_j^T */
@@ -450,6 +481,9 @@ static int NAME_tension_full(const double *q, const double *qd, const double *qd
   if (fabs(cos(q[4])) <= CT_EULER_TOL) return 2;
   status = ct_qp(CT_M, w_mat, w_c, NAME_lo, NAME_hi, NAME_one,
                  objective == 1 ? NAME_zero : NAME_mid, CT_TOL, 20 * CT_M + 20, f, active, 0);
+  if (status == 0 &&
+      !ct_accept(CT_M, w_mat, w_c, NAME_lo, NAME_hi, CT_BOUND_TOL, CT_RES_RTOL, CT_FLOOR, f))
+    status = -1; /* an answer that fails the acceptance test is none */
   if (status == 0) {
     double sum = 0.0;
     for (i = 0; i < 6; ++i) {
@@ -519,6 +553,10 @@ def generate_source(spec: RobotSpec, model: Any = None) -> str:
         .replace("{MID}", "{" + _c_array(0.5 * (spec.fmin + spec.fmax)) + "}")
         .replace("{ZERO}", "{" + _c_array(np.zeros(m)) + "}")
         .replace("{ONE}", "{" + _c_array(np.ones(m)) + "}")
+    )
+    defines += (
+        f"#define CT_BOUND_TOL {BOUND_RTOL * force_scale(spec.fmin, spec.fmax)!r}\n"
+        f"#define CT_RES_RTOL {RES_RTOL!r}\n#define CT_FLOOR {wrench_floor(spec)!r}\n"
     )
     defines += (
         f"#define CT_M {m}\n#define CT_SZ_ARG {fun.sz_arg()}\n#define CT_SZ_RES {fun.sz_res()}\n"

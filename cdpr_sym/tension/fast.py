@@ -175,7 +175,7 @@ def solve_qp(
     *,
     tol: float = TOL,
     max_iter: int | None = None,
-    wrench_floor: float | np.ndarray = 0.0,
+    wrench_floor: float | np.ndarray | None = None,
 ) -> QPSolution:
     """Solve min 1/2 sum d_i (f_i - f0_i)^2 s.t. W f = w, lo <= f <= hi for N poses at once.
 
@@ -193,9 +193,10 @@ def solve_qp(
         Violation tolerance relative to the largest finite limit.
     max_iter : int, optional
         Active-set steps per pose before giving up (default 20 m + 20).
-    wrench_floor : float or numpy.ndarray
+    wrench_floor : float or numpy.ndarray, optional
         Scalar or (N,): the smallest wrench scale of the acceptance test
-        (:func:`~cdpr_sym.tension.problem.check_solution`; e.g. the platform's weight).
+        (:func:`~cdpr_sym.tension.problem.check_solution`; e.g. the platform's weight;
+        default fscale / SCALE_LIMIT).
 
     Returns
     -------
@@ -373,14 +374,12 @@ def solve_qp(
     # -- every optimal answer passes the common acceptance test (in scaled units) ----------
     good = np.flatnonzero(status == OPTIMAL)
     if good.size:
-        floor = np.broadcast_to(np.asarray(wrench_floor, dtype=float), (n,))[good]
+        floor = None
+        if wrench_floor is not None:
+            floor = np.broadcast_to(np.asarray(wrench_floor, dtype=float), (n,))[good]
+            floor = floor / _take(fscale, good)[:, 0]
         fc, ok, _ = check_solution(
-            w_mat[good],
-            w_s[good],
-            f[good],
-            _take(lo_s, good),
-            _take(hi_s, good),
-            floor / _take(fscale, good)[:, 0],
+            w_mat[good], w_s[good], f[good], _take(lo_s, good), _take(hi_s, good), floor
         )
         f[good] = fc
         status[good[~ok]] = -1

@@ -50,15 +50,16 @@ RANK_RTOL = 1e-7
 EULER_TOL = 1e-9
 
 # -- the acceptance test every "optimal" answer passes (check_solution) ----------------------
-#: Residual tolerance: |W f - w_c| <= RES_RTOL * max(|w_c|, wrench floor) (2-norms).
+#: Residual tolerance: |W f - w_c| <= RES_RTOL * max(|w_c|, |m g|) (2-norms; see
+#: check_solution and wrench_floor).
 RES_RTOL = 1e-6
 #: A tension at most BOUND_RTOL * fscale outside its limit (fscale = the largest finite
 #: |limit|) is clipped onto it; one further out is not an answer.
 BOUND_RTOL = 1e-7
 #: Tensions are resolved in double precision to about 2.2e-16 fscale. Limits more than
 #: SCALE_LIMIT times the platform's weight (so rounding alone would exceed about
-#: 2e-8 of the weight, within a factor 50 of RES_RTOL) are refused; fscale / SCALE_LIMIT is
-#: also the floor of the wrench scale (zero gravity, w_c = 0).
+#: 2e-8 of the weight, within a factor 50 of RES_RTOL) are refused; without gravity
+#: fscale / SCALE_LIMIT is the floor of the wrench scale (w_c = 0 at rest).
 SCALE_LIMIT = 1e8
 #: Limits above MAX_FORCE newtons are refused (sums of squares would overflow).
 MAX_FORCE = 1e100
@@ -249,8 +250,11 @@ def weight(spec: RobotSpec) -> float:
 
 
 def wrench_floor(spec: RobotSpec) -> float:
-    """The smallest wrench scale of the residual test: max(|m g|, fscale / SCALE_LIMIT)."""
-    return max(weight(spec), force_scale(spec.fmin, spec.fmax) / SCALE_LIMIT)
+    """The smallest wrench scale of the residual test: the weight |m g|, or without gravity
+    fscale / SCALE_LIMIT. (For the robots :func:`check_scale` accepts, |m g| >= fscale /
+    SCALE_LIMIT.)"""
+    w = weight(spec)
+    return w if w > 0 else force_scale(spec.fmin, spec.fmax) / SCALE_LIMIT
 
 
 def check_scale(spec: RobotSpec) -> None:
@@ -290,14 +294,16 @@ def check_solution(
     f: np.ndarray,
     lo: Any,
     hi: Any,
-    floor: float | np.ndarray = 0.0,
+    floor: float | np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The acceptance test of an "optimal" answer, the same for every solver.
 
     Passes when every f_i is finite and within BOUND_RTOL * fscale of [lo_i, hi_i] (then it is
     clipped onto the limits) and the clipped f has
 
-        |W f - w_c| <= RES_RTOL * max(|w_c|, floor, fscale / SCALE_LIMIT).
+        |W f - w_c| <= RES_RTOL * max(|w_c|, floor)
+
+    (floor: :func:`wrench_floor`, the weight; default fscale / SCALE_LIMIT).
 
     Parameters
     ----------
@@ -305,8 +311,9 @@ def check_solution(
         (N, 6, m), (N, 6), (N, m).
     lo, hi : numpy.ndarray
         (m,) or (N, m) limits (``hi`` may be inf).
-    floor : float or numpy.ndarray
-        The smallest wrench scale (e.g. :func:`wrench_floor`), scalar or (N,).
+    floor : float or numpy.ndarray, optional
+        The smallest wrench scale (e.g. :func:`wrench_floor`), scalar or (N,); default
+        fscale / SCALE_LIMIT of each row.
 
     Returns
     -------
@@ -330,9 +337,9 @@ def check_solution(
         over = np.maximum(lo - f, f - hi).max(axis=1, initial=-np.inf) / fscale
     inside = finite & (over <= BOUND_RTOL)
     fc = np.where(inside[:, None], np.clip(f, lo, hi), f)
-    wscale = np.maximum.reduce(
-        [_norm(wrench), np.broadcast_to(np.asarray(floor, dtype=float), (n,)), fscale / SCALE_LIMIT]
-    )
+    if floor is None:
+        floor = fscale / SCALE_LIMIT
+    wscale = np.maximum(_norm(wrench), np.broadcast_to(np.asarray(floor, dtype=float), (n,)))
     with np.errstate(invalid="ignore", over="ignore"):
         applied = np.einsum("nij,nj->ni", w_mat, np.where(inside[:, None], fc, 0.0))
         res = np.where(inside, _norm(applied - wrench), np.inf)

@@ -265,7 +265,9 @@ class TensionSolver:
             info["rejected"] = int(np.count_nonzero(~ok))
         # an undecided pose may still be provably infeasible: the LP margin of reference.py
         for i in np.flatnonzero(status == NOT_CONVERGED):
-            if np.all(np.isfinite(wrench[i])) and lp_status(w_mat[i], wrench[i], spec) == INFEASIBLE:
+            if not np.all(np.isfinite(wrench[i])):
+                continue
+            if lp_status(w_mat[i], wrench[i], spec) == INFEASIBLE:
                 status[i], reasons[i] = INFEASIBLE, ""
         optimal = (status == OPTIMAL)[:, None]
         f = np.where(optimal, f, np.nan)
