@@ -326,3 +326,36 @@ def test_non_finite_wrench_is_named(capsys: pytest.CaptureFixture) -> None:
     assert code == 3
     assert json.loads(out)["tensions"] is None
     assert "w_c" in err and "not finite" in err and "rank" not in err
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["workspace", "{robot}", "--x", "-1", "1", "3", "--y", "0", "0", "1", "--z", "1", "1", "1"],
+        ["simulate", "{robot}", "--duration", "0.01", "--loop", "python"],
+        ["simulate", "{robot}", "--duration", "0.01", "--loop", "c"],
+    ],
+)
+def test_badly_scaled_limits_are_refused_everywhere(
+    argv: list[str], tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    path = robot_file(tmp_path, "ipanema1", fmax="1e20")
+    code = main([a.replace("{robot}", str(path)) for a in argv])
+    err = capsys.readouterr().err
+    assert code == 2 and "limits.fmax" in err and "Traceback" not in err
+
+
+def test_generated_solvers_do_not_answer_badly_scaled_limits(tmp_path: Path) -> None:
+    """The generated <name>_tension (CasADi) and the C <name>_tension apply the acceptance
+    test themselves: with fmax = 1e20 their exact solve misses the weight by 8e3 N, which was
+    status 0; now -1 (the library refuses such robots before calling them)."""
+    from cdpr_sym.model import CdprModel
+    from cdpr_sym.tension.csolver import CTension
+    from cdpr_sym.tension.symbolic import tension_function
+
+    spec = load_robot(robot_file(tmp_path, "ipanema1", fmax="1e20"))
+    z = np.zeros(6)
+    _, status, _, _ = tension_function(CdprModel(spec))(spec.home, z, z, z)
+    assert float(status) == -1
+    status_c, f, _, _, _ = CTension(spec).solve(spec.home[None], None, None, None)
+    assert status_c[0] == -1 and np.all(np.isnan(f))
