@@ -119,15 +119,15 @@ class TensionStage:
         return np.clip(fe[:m], self.fmin, self.fmax), True
 
     def _accept(self, W: np.ndarray, wrench: np.ndarray, f: np.ndarray) -> np.ndarray | None:
-        """f clipped onto the limits when it passes the acceptance test, else None."""
+        """f clipped onto the limits when it passes the acceptance test, else None (a NaN
+        fails every comparison)."""
         wrench = np.ravel(wrench)
-        if not np.all(np.isfinite(f)):
-            return None
-        if max(np.max(self.fmin - f), np.max(f - self.fmax)) > self.bound_tol:
-            return None
         fc = np.clip(f, self.fmin, self.fmax)
-        scale = max(float(np.linalg.norm(wrench)), self.floor)
-        if np.linalg.norm(np.asarray(W) @ fc - wrench) > RES_RTOL * scale:
+        if not np.abs(fc - f).max() <= self.bound_tol:
+            return None
+        r = W @ fc - wrench
+        scale2 = max(float(wrench @ wrench), self.floor * self.floor)
+        if not float(r @ r) <= RES_RTOL * RES_RTOL * scale2:
             return None
         return fc
 
