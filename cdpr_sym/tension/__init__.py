@@ -1,9 +1,12 @@
 """Tension distribution (paper eqs 11-15), wrench structure and workspaces.
 
 * :mod:`~cdpr_sym.tension.problem`: w_c, the objectives, the result type, batched W(q).
+* :mod:`~cdpr_sym.tension.acceptance`: the check every optimal answer passes, the refusal of
+  badly scaled limits.
 * :mod:`~cdpr_sym.tension.fast`: the exact dual active-set solver, vectorised over poses.
 * :mod:`~cdpr_sym.tension.reference`: cvxpy + Clarabel (DPP) and Clarabel directly.
-* :mod:`~cdpr_sym.tension.csolver`: the same fast solver hand-written in C, compiled with cc.
+* :mod:`~cdpr_sym.tension.csolver`: the same fast solver hand-written in C
+  (:mod:`~cdpr_sym.tension.csource`), compiled with cc; its status codes.
 * :mod:`~cdpr_sym.tension.symbolic`: the same solver as a CasADi Function ``<name>_tension``
   for the codegen package.
 * :mod:`~cdpr_sym.tension.solver`: :class:`TensionSolver`, the one entry point.
