@@ -14,7 +14,8 @@ required wrenches W f_target with f_target around the limits. For each robot:
   - optimal: finite, fmin <= f <= fmax exactly, and |W f - w_c| (in extended precision) at most
     RES_RTOL = 1e-6 times max(|w_c|, |m g|, fscale / SCALE_LIMIT);
   - infeasible: confirmed by the LP margin t* = max t s.t. W f = w_c,
-    fmin + t <= f <= fmax - t (scipy's HiGHS, in units of fscale): t* < AMBIGUOUS = 1e-6;
+    fmin + t <= f <= fmax - t (scipy's HiGHS at tolerances 1e-10, in units of fscale):
+    t* < AMBIGUOUS = 1e-8 (the fast solver's violation tolerance is 1e-9);
   - singular: sigma_min(W) <= 10 RANK_RTOL sigma_max(W), or a non-finite w_c;
   - not converged: only where |t*| <= AMBIGUOUS (a pose on the boundary within tolerance);
   - two solvers' verdicts (optimal / infeasible) differ only where |t*| <= AMBIGUOUS;
@@ -57,7 +58,11 @@ N_ROBOTS = 60 if FULL else 10
 N_RANDOM = 40 if FULL else 12  # random poses per robot (each with two wrenches)
 N_BOUNDARY = 6 if FULL else 2  # bisected pairs per robot (two poses each)
 C_ROBOTS = N_ROBOTS if FULL else 3  # robots on which the C solver is compiled
-AMBIGUOUS = 1e-6
+AMBIGUOUS = 1e-8
+#: HiGHS at its default tolerances (1e-7) overestimates the margin by up to ~1e-7 fscale (a
+#: margin of +3e-8 whose point violates a limit by 3e-8); at 1e-10 the margin is exact to
+#: about 1e-10, well inside AMBIGUOUS.
+LP_OPTIONS = {"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e-10}
 
 
 def random_spec(k: int):  # noqa: ANN201
@@ -104,6 +109,7 @@ def lp_margin(w_mat: np.ndarray, w: np.ndarray, lo: np.ndarray, hi: np.ndarray) 
         b_eq=w / scale,
         bounds=[(None, None)] * (m + 1),
         method="highs",
+        options=LP_OPTIONS,
     )
     if res.status == 2:
         return -np.inf

@@ -197,6 +197,9 @@ def lp_decide(w_mat: np.ndarray, wrench: np.ndarray, lo: np.ndarray, hi: np.ndar
         b_eq=np.asarray(wrench, dtype=float) / scale,
         bounds=[(None, None)] * (m + 1),
         method="highs",
+        # at HiGHS's default 1e-7 the margin can be 1e-7 too optimistic; 1e-10 makes it
+        # exact to about 1e-10, below TOL
+        options={"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e-10},
     )
     if res.status == 2 or (res.status == 0 and res.x[-1] < -TOL):
         return INFEASIBLE
