@@ -255,6 +255,7 @@ class TensionSolver:
         )
         good = np.flatnonzero(status == OPTIMAL)
         f = np.array(f, dtype=float)
+        active = np.array(active, dtype=np.int8)
         if good.size:
             fc, ok, why = check_solution(
                 w_mat[good], wrench[good], f[good], spec.fmin, spec.fmax, self.floor
@@ -269,6 +270,7 @@ class TensionSolver:
                 continue
             if lp_status(w_mat[i], wrench[i], spec) == INFEASIBLE:
                 status[i], reasons[i] = INFEASIBLE, ""
+                active[i] = 0  # the LP gives no conflicting limits
         optimal = (status == OPTIMAL)[:, None]
         f = np.where(optimal, f, np.nan)
         # binding limits of optimal rows from the tensions, the same rule for every method
