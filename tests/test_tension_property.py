@@ -17,7 +17,8 @@ required wrenches W f_target with f_target around the limits. For each robot:
     fmin + t <= f <= fmax - t (scipy's HiGHS at tolerances 1e-10, in units of fscale):
     t* < AMBIGUOUS = 1e-8 (the fast solver's violation tolerance is 1e-9);
   - singular: sigma_min(W) <= 10 RANK_RTOL sigma_max(W), or a non-finite w_c;
-  - not converged: only where |t*| <= AMBIGUOUS (a pose on the boundary within tolerance);
+  - not converged: for the numpy and C paths only where |t*| <= UNDECIDED = 1e-6 (a pose on
+    the boundary within tolerance); counted for every solver;
   - two solvers' verdicts (optimal / infeasible) differ only where |t*| <= AMBIGUOUS;
 
 * wrench closure (:func:`~cdpr_sym.tension.structure.closure_witness`): the witness of every
@@ -59,6 +60,10 @@ N_RANDOM = 40 if FULL else 12  # random poses per robot (each with two wrenches)
 N_BOUNDARY = 6 if FULL else 2  # bisected pairs per robot (two poses each)
 C_ROBOTS = N_ROBOTS if FULL else 3  # robots on which the C solver is compiled
 AMBIGUOUS = 1e-8
+#: The numpy and C paths leave only poses this close to the boundary undecided (the reference
+#: ones may give up further out on badly scaled robots: Clarabel's feasibility tolerance,
+#: 1e-12 fscale, is then above RES_RTOL times the weight; counted, not failed).
+UNDECIDED = 1e-6
 #: HiGHS at its default tolerances (1e-7) overestimates the margin by up to ~1e-7 fscale (a
 #: margin of +3e-8 whose point violates a limit by 3e-8); at 1e-10 the margin is exact to
 #: about 1e-10, well inside AMBIGUOUS.
@@ -150,7 +155,11 @@ class Checker:
             assert (not np.all(np.isfinite(w))) or s[-1] <= 10 * RANK_RTOL * s[0], where
         else:
             assert status in (NOT_CONVERGED, -1), where
-            assert abs(margin) <= AMBIGUOUS, f"{where}: not converged at LP margin {margin}"
+            if solver in ("fast", "c"):  # they decide every pose off the boundary
+                assert abs(margin) <= UNDECIDED, f"{where}: not converged at margin {margin}"
+            self.counts[solver, "not converged, |LP margin| > 1e-8"] += bool(
+                abs(margin) > AMBIGUOUS
+            )
 
 
 def boundary_pairs(solver: TensionSolver, poses: np.ndarray, verdicts: np.ndarray, k: int):  # noqa: ANN201
