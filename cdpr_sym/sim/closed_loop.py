@@ -9,6 +9,11 @@ One control period dt (default 1 ms, zero-order hold):
    exist, the closest feasible tensions (least squares on W f - w_c within the bounds) and the
    step counts as saturated; tensions outside [fmin, fmax] are never applied;
 5. one RK4 step of the true dynamics under those tensions.
+
+A run that cannot go on is a "no" (:class:`~cdpr_sym.errors.NoSolution`, exit 3), with the
+time and the reason: the state or the commanded wrench became non-finite (the simulation
+diverged: e.g. a huge model mismatch or learning rate, or a pose at phi = +-pi/2 where P(q)
+is singular), or the tension solver found no tensions at all.
 """
 
 from __future__ import annotations
@@ -20,13 +25,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cdpr_sym.control import CONTROLLERS, RNACGains, build_law
-from cdpr_sym.errors import InputError
+from cdpr_sym.errors import InputError, NoSolution
 from cdpr_sym.model import CdprModel
 from cdpr_sym.robot import RobotSpec
 from cdpr_sym.sim.buffered import BufferedFunction
 from cdpr_sym.sim.plant import Plant
 from cdpr_sym.sim.scenarios import Scenario
 from cdpr_sym.sim.tension_stage import TensionStage
+from cdpr_sym.tension.problem import check_scale
 
 __all__ = ["CONTROLLERS", "SimulationResult", "nominal_spec", "simulate"]
 
@@ -107,6 +113,21 @@ class SimulationResult:
         }
 
 
+def diverged(t: float, poses: np.ndarray, what: str) -> NoSolution:
+    """The NoSolution of a run that diverged in the step from time t; ``poses`` (k, 6+) are
+    the states so far (any row within 1e-3 of phi = +-pi/2 is named as the likely cause)."""
+    reason = what
+    phi = np.asarray(poses, dtype=float).reshape(-1, np.shape(poses)[-1])[:, 4]
+    with np.errstate(invalid="ignore"):
+        near = np.flatnonzero(np.abs(np.cos(phi)) <= 1e-3)
+    if near.size:
+        reason += (
+            f" (the pose was within 1e-3 of phi = +-pi/2 at step {int(near[0])}, where the "
+            "Euler-rate matrix P(q) is singular)"
+        )
+    return NoSolution(f"the simulation diverged at t = {t:.6g} s: {reason}")
+
+
 def measurement_noise(steps: int, sigma: float, seed: int) -> np.ndarray:
     """The noise added to the measured q at each step, (steps, 6), Gaussian and seeded."""
     if sigma == 0:
@@ -175,6 +196,7 @@ def simulate(
         Run the loop in Python (casadi Function buffers + the C tension solver) or as one
         generated C function (:mod:`cdpr_sym.sim.compiled`, compiled once and cached).
     """
+    check_scale(spec)  # limits double precision cannot resolve: refused (InputError)
     gains = gains or RNACGains()
     duration = scenario.duration if duration is None else duration
     steps = int(round(duration / dt))
@@ -242,7 +264,12 @@ def simulate(
         c_ref[:, 0], c_refd[:, 0], c_refdd[:, 0] = ref_log[k], refd_log[k], refdd_log[k]
         ctrl()
         c_theta[...] = c_theta_next
-        f, saturated = tension(c_w, c_wrench)
+        if not (np.all(np.isfinite(c_wrench)) and np.all(np.isfinite(c_w))):
+            raise diverged(k * dt, q_log[: k + 1], "the commanded wrench w_c or W(q) is not finite")
+        try:
+            f, saturated = tension(c_w, c_wrench)
+        except NoSolution as exc:
+            raise NoSolution(f"the simulation stopped at t = {k * dt:.6g} s: {exc}") from None
         f_log[k], sat_log[k] = f, saturated
         if w_log is not None:
             w_log[k] = c_theta[:n_weights, 0].reshape(6, -1)
@@ -251,7 +278,7 @@ def simulate(
         plant()
         x = p_next[:, 0].copy()
         if not np.all(np.isfinite(x)):
-            raise FloatingPointError(f"the simulated state diverged at t = {(k + 1) * dt:.3f} s")
+            raise diverged(k * dt, q_log[: k + 1], "the next state is not finite")
         if progress is not None and k % every == 0:
             progress(k / steps)
     wall = time.perf_counter() - start

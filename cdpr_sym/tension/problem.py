@@ -32,13 +32,28 @@ import numpy as np
 
 from cdpr_sym.errors import InputError
 from cdpr_sym.robot import RobotSpec
+from cdpr_sym.tension.acceptance import (  # noqa: F401 - the acceptance test, re-exported
+    BOUND_RTOL,
+    MAX_FORCE,
+    RES_RTOL,
+    SCALE_LIMIT,
+    check_scale,
+    check_solution,
+    force_scale,
+    row_scale,
+    wrench_floor,
+)
 
 OBJECTIVES = ("midpoint", "min-norm", "weighted")
 
 OPTIMAL = 0
 INFEASIBLE = 1
 SINGULAR = 2
-STATUS_NAMES = ("optimal", "infeasible", "singular")
+#: The solver stopped without an answer that passes :func:`check_solution` (iteration limit,
+#: breakdown, an interior-point method that did not reach its tolerances, or tensions that do
+#: not hold the wrench to :data:`RES_RTOL`); the reason says which.
+NOT_CONVERGED = 3
+STATUS_NAMES = ("optimal", "infeasible", "singular", "not-converged")
 
 #: W(q) is singular (rank < 6) when sigma_min(W) <= RANK_RTOL * sigma_max(W).
 RANK_RTOL = 1e-7
@@ -117,7 +132,8 @@ class TensionResult:
     Attributes
     ----------
     status : numpy.ndarray
-        Shape (N,), int: :data:`OPTIMAL`, :data:`INFEASIBLE` or :data:`SINGULAR`.
+        Shape (N,), int: :data:`OPTIMAL`, :data:`INFEASIBLE`, :data:`SINGULAR` or
+        :data:`NOT_CONVERGED`. Every optimal row has passed :func:`check_solution`.
     tensions : numpy.ndarray
         Shape (N, m) [N]; NaN in rows that are not optimal.
     residual : numpy.ndarray
@@ -142,6 +158,8 @@ class TensionResult:
     method: str
     objective: str
     info: dict[str, Any] = dataclasses.field(default_factory=dict)
+    #: Per-row explanation (object array of str, "" for none) overriding the default reason
+    #: of singular and not-converged rows.
     singular_reason: np.ndarray | None = None
 
     def __len__(self) -> int:
@@ -153,16 +171,26 @@ class TensionResult:
         return self.status == OPTIMAL
 
     def status_name(self, i: int = 0) -> str:
-        """``optimal``, ``infeasible`` or ``singular`` for row i."""
-        return STATUS_NAMES[int(self.status[i])]
+        """``optimal``, ``infeasible``, ``singular`` or ``not-converged`` for row i."""
+        return status_name(int(self.status[i]))
 
     def reason(self, i: int = 0) -> str:
         """A one-line human explanation of row i (cables numbered from 1)."""
         status = int(self.status[i])
         act = self.active[i]
-        if status == SINGULAR:
+        if status not in (OPTIMAL, INFEASIBLE, SINGULAR, NOT_CONVERGED):
+            status = NOT_CONVERGED
+        if status in (SINGULAR, NOT_CONVERGED):
             if self.singular_reason is not None and self.singular_reason[i]:
                 return str(self.singular_reason[i])
+            if status == NOT_CONVERGED:
+                return "not converged: the solver stopped without an answer that passes its checks"
+            if not np.all(np.isfinite(self.wrench[i])):
+                shown = ", ".join(f"{v:.6g}" for v in self.wrench[i])
+                return (
+                    f"the required wrench w_c = [{shown}] is not finite "
+                    "(H^-T (M q'' + C q' + G) - w_ext overflows double precision)"
+                )
             return "the wrench matrix W(q) has rank < 6 (a singular pose)"
         lows = [j + 1 for j in np.flatnonzero(act < 0)]
         highs = [j + 1 for j in np.flatnonzero(act > 0)]
@@ -185,6 +213,12 @@ class TensionResult:
 
 def _list(items: list[int]) -> str:
     return ", ".join(str(v) for v in items)
+
+
+def status_name(code: int) -> str:
+    """The name of a status code; any code outside 0..3 (a solver's internal failure code)
+    is ``not-converged``."""
+    return STATUS_NAMES[code] if 0 <= code < len(STATUS_NAMES) else STATUS_NAMES[NOT_CONVERGED]
 
 
 # ---------------------------------------------------------------------------------------------
