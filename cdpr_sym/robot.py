@@ -11,7 +11,9 @@ import dataclasses
 import hashlib
 import json
 import math
+import os
 import re
+import sys
 import tomllib
 from importlib import resources
 from pathlib import Path
@@ -23,6 +25,13 @@ from cdpr_sym.errors import InputError
 
 DEFAULT_ROBOT = "ipanema1"
 NAME_PATTERN = re.compile(r"[a-z][a-z0-9_]*\Z")
+#: Longest robot name: it prefixes every generated C symbol (``<name>_tension_sparsity_out``,
+#: ...) and file (``lib<name>.so``, cache and temporary folders), which must stay well within
+#: the 255-byte file-name limit of common file systems and the identifier limits of C tools.
+MAX_NAME_LENGTH = 64
+#: Largest robot file read [bytes]; a robot of 100,000 cables takes about 10 MB.
+MAX_FILE_BYTES = 32 * 1024 * 1024
+_BARE_KEY = re.compile(r"[A-Za-z0-9_-]+\Z")
 
 _TOP_KEYS = {"name", "description", "gravity", "platform", "limits", "winch", "cables"}
 _PLATFORM_KEYS = {"mass", "com", "inertia", "home"}
@@ -201,11 +210,43 @@ def load_robot(ref: str | Path) -> RobotSpec:
         )
     if path.is_dir():
         raise InputError(f"{path}: is a folder, expected a robot TOML file")
+    return parse_robot(read_robot_text(path), source=str(path))
+
+
+def read_robot_text(path: Path, limit: int = MAX_FILE_BYTES) -> str:
+    """The UTF-8 text of a robot file: a regular file of at most ``limit`` bytes.
+
+    Devices, pipes and sockets (``/dev/zero``, ``/dev/stdin``) are refused before anything is
+    read, and at most ``limit + 1`` bytes are ever read, so that no input can exhaust memory.
+
+    Raises
+    ------
+    InputError
+        Not a regular file, larger than ``limit``, unreadable or not UTF-8.
+    """
+    import stat
+
     try:
-        content = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: cannot read the robot file: {exc}") from None
-    return parse_robot(content, source=str(path))
+        with path.open("rb") as handle:
+            mode = os.fstat(handle.fileno()).st_mode
+            if not stat.S_ISREG(mode):
+                raise InputError(
+                    f"{path}: not a regular file (a device, pipe or socket); expected a robot "
+                    "TOML file"
+                )
+            data = handle.read(limit + 1)
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read the robot file: {exc.strerror or exc}") from None
+    if len(data) > limit:
+        raise InputError(
+            f"{path}: larger than the {limit // (1024 * 1024)} MiB limit of a robot file"
+        )
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(
+            f"{path}: not UTF-8 text (byte {exc.start}: {data[exc.start : exc.start + 1]!r})"
+        ) from None
 
 
 def parse_robot(text: str, source: str = "<string>") -> RobotSpec:
@@ -222,6 +263,13 @@ def parse_robot(text: str, source: str = "<string>") -> RobotSpec:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{source}: not valid TOML: {exc}") from None
+    except RecursionError:
+        raise InputError(
+            f"{source}: line {_deep_line(text)}: arrays or inline tables nested too deeply for "
+            "the TOML reader (a robot file nests them at most 2 levels deep)"
+        ) from None
+    except ValueError as exc:  # an integer literal beyond Python's digit limit
+        raise InputError(f"{source}: not valid TOML: {_short(str(exc))}") from None
     return _Validator(source).robot(doc)
 
 
@@ -242,7 +290,7 @@ class _Validator:
         for key in value:
             if key not in allowed:
                 raise self.fail(
-                    _join(path, key),
+                    _join(path, quote_key(key)),
                     f"unknown key (expected one of: {', '.join(sorted(allowed))})",
                 )
         for key in sorted(required):
@@ -253,6 +301,12 @@ class _Validator:
     def number(self, value: Any, path: str) -> float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise self.fail(path, f"expected a number, got {_type_name(value)}")
+        if isinstance(value, int) and abs(value) > sys.float_info.max:
+            raise self.fail(
+                path,
+                f"expected a number within +-{sys.float_info.max:.4g} (a double), got an "
+                f"integer of about {_digits(value)} digits",
+            )
         if not math.isfinite(value):
             raise self.fail(path, f"expected a finite number, got {value}")
         return float(value)
@@ -277,6 +331,12 @@ class _Validator:
         name = doc["name"]
         if not isinstance(name, str):
             raise self.fail("name", f"expected a string, got {_type_name(name)}")
+        if len(name) > MAX_NAME_LENGTH:
+            raise self.fail(
+                "name",
+                f"expected at most {MAX_NAME_LENGTH} characters (the name prefixes every "
+                f"generated C symbol and file, e.g. lib<name>.so), got {len(name)}",
+            )
         if not NAME_PATTERN.match(name):
             raise self.fail(
                 "name",
@@ -343,15 +403,7 @@ class _Validator:
             self.check_limits(lo, hi, path)
             fmins.append(lo)
             fmaxs.append(hi)
-        for i in range(len(cables)):
-            for j in range(i):
-                if np.array_equal(anchors[i], anchors[j]) and np.array_equal(
-                    attachments[i], attachments[j]
-                ):
-                    raise self.fail(
-                        f"cables[{i + 1}]",
-                        f"same anchor and attachment as cables[{j + 1}] (a duplicated cable)",
-                    )
+        self.check_duplicates(anchors, attachments)
         return RobotSpec(
             name=name,
             description=description,
@@ -368,6 +420,19 @@ class _Validator:
             source=self.source,
         )
 
+    def check_duplicates(self, anchors: list[np.ndarray], attachments: list[np.ndarray]) -> None:
+        """Refuse two cables with the same anchor and attachment: one pass over a hash table
+        of the six coordinates, O(m) (0.0 and -0.0 are the same coordinate)."""
+        first: dict[tuple[float, ...], int] = {}
+        for i, (a, b) in enumerate(zip(anchors, attachments, strict=True), start=1):
+            key = (*(a + 0.0).tolist(), *(b + 0.0).tolist())
+            j = first.setdefault(key, i)
+            if j != i:
+                raise self.fail(
+                    f"cables[{i}]",
+                    f"same anchor and attachment as cables[{j}] (a duplicated cable)",
+                )
+
     def check_limits(self, fmin: float, fmax: float, path: str) -> None:
         if fmin < 0:
             raise self.fail(f"{path}.fmin", f"expected fmin >= 0 (cables only pull), got {fmin:g}")
@@ -376,10 +441,13 @@ class _Validator:
 
     def check_inertia(self, inertia: np.ndarray) -> None:
         path = "platform.inertia"
-        scale = max(float(np.abs(inertia).max()), 1e-300)
-        if np.abs(inertia - inertia.T).max() > 1e-9 * scale:
+        scale = float(np.abs(inertia).max())
+        if scale == 0:
+            raise self.fail(path, "expected a positive definite matrix, got zeros")
+        unit = inertia / scale  # entries in [-1, 1]: no overflow below
+        if np.abs(unit - unit.T).max() > 1e-9:
             raise self.fail(path, "expected a symmetric matrix (I[i][j] == I[j][i])")
-        eig = np.linalg.eigvalsh(inertia)
+        eig = np.linalg.eigvalsh(unit) * scale
         if eig[0] <= 1e-12 * scale:
             raise self.fail(
                 path,
@@ -397,15 +465,72 @@ def _join(path: str, key: str) -> str:
     return f"{path}.{key}" if path else key
 
 
+def quote_key(key: str) -> str:
+    """A key as it can be read in a message: bare keys as they are, any other key in double
+    quotes with blanks and invisible characters escaped (``"home\\u200b"``, ``"mass "``)."""
+    if _BARE_KEY.match(key):
+        return key
+    out = []
+    for ch in key:
+        if ch in '"\\':
+            out.append("\\" + ch)
+        elif ch == " " or (ch.isprintable() and not ch.isspace()):
+            out.append(ch)
+        elif ch in "\t\n\r":
+            out.append({"\t": "\\t", "\n": "\\n", "\r": "\\r"}[ch])
+        else:
+            code = ord(ch)
+            out.append(f"\\u{code:04x}" if code <= 0xFFFF else f"\\U{code:08x}")
+    return '"' + _short("".join(out), 80) + '"'
+
+
+def _deep_line(text: str, depth: int = 64) -> int | str:
+    """The line where brackets and braces (outside strings and comments) first nest more than
+    ``depth`` levels, for the message of a file too deeply nested to parse."""
+    level, line, quote, comment = 0, 1, "", False
+    for ch in text:
+        if ch == "\n":
+            line, comment = line + 1, False
+            quote = "" if quote in ("'", '"') else quote
+        elif comment:
+            continue
+        elif quote:
+            quote = "" if ch == quote else quote
+        elif ch in "'\"":
+            quote = ch
+        elif ch == "#":
+            comment = True
+        elif ch in "[{":
+            level += 1
+            if level > depth:
+                return line
+        elif ch in "]}":
+            level = max(level - 1, 0)
+    return "?"
+
+
+def _digits(value: int) -> int:
+    """Decimal digits of a (possibly huge) integer, without converting it to a string."""
+    return int(abs(value).bit_length() * math.log10(2)) + 1
+
+
+def _short(text: str, limit: int = 200) -> str:
+    """``text`` cut to ``limit`` characters (a message stays one readable line)."""
+    text = " ".join(text.split()) if "\n" in text else text
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 def _type_name(value: Any) -> str:
     if isinstance(value, bool):
         return "a boolean"
     if isinstance(value, str):
-        return f"a string ({value!r})"
+        return f"a string ({_short(repr(value), 60)})"
     if isinstance(value, dict):
         return "a table"
     if isinstance(value, list):
         return f"an array of {len(value)}"
+    if isinstance(value, int) and abs(value) > 10**20:
+        return f"an integer of about {_digits(value)} digits"
     if isinstance(value, (int, float)):
         return f"a number ({value})"
     return type(value).__name__

@@ -5,7 +5,9 @@ functions: ``register(subparsers)`` adds its parser (cheap: no heavy imports) an
 ``func`` to a ``run(args) -> int`` that does the work. Errors derived from
 :class:`cdpr_sym.errors.CdprError` become a one-line message on stderr and their exit status;
 anything else is an internal error (exit 1), shown without a traceback unless
-``CDPR_SYM_DEBUG=1``.
+``CDPR_SYM_DEBUG=1``. SIGTERM and SIGHUP are turned into :class:`cdpr_sym.signals.Terminated`
+(exit 128 + the signal) so that temporary files and folders are removed and child processes
+ended, as after SIGINT (exit 130).
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import os
 import sys
 
 from cdpr_sym.errors import CdprError
+from cdpr_sym.signals import Terminated, handle_termination
 
 # Subcommand modules, in the order `cdpr-sym --help` lists them.
 COMMAND_MODULES = [
@@ -58,13 +61,17 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        with handle_termination():
+            return int(args.func(args) or 0)
     except CdprError as exc:
         print(f"cdpr-sym {args.command}: error: {exc}", file=sys.stderr)
         return exc.exit_code
     except KeyboardInterrupt:
         print("cdpr-sym: interrupted", file=sys.stderr)
         return 130
+    except Terminated as exc:
+        print(f"cdpr-sym {args.command}: {exc}", file=sys.stderr)
+        return exc.exit_code
     except BrokenPipeError:
         return 0
     except Exception as exc:  # noqa: BLE001 - the CLI must never show a traceback

@@ -3,8 +3,9 @@
 Input CSV (DESIGN.md, issue 5): a header with the columns ``t,x,y,z,theta,phi,psi`` (any
 order) and optionally the rates ``xd,yd,zd,thetad,phid,psid`` and the accelerations
 ``xdd,ydd,...,psidd`` (each group complete or absent); one sample per line, t strictly
-increasing. Blank lines are ignored; anything else malformed is an
-:class:`~cdpr_sym.errors.InputError` naming the file and the line.
+increasing. A UTF-8 byte-order mark (as spreadsheet programs write) is accepted. Blank lines
+are ignored; anything else malformed is an :class:`~cdpr_sym.errors.InputError` naming the
+file and the line.
 
 Derivatives, when a group is absent, come from the samples by second-order finite
 differences on the (possibly non-uniform) time grid, :func:`numpy.gradient` with
@@ -14,7 +15,8 @@ both ends, error O(h^2) for smooth motion. q' is the gradient of q; q'' is the g
 given, so they must be continuous (no 2 pi jumps).
 
 Output CSV: ``t,status,f1,...,fm,residual`` with status ``optimal``, ``infeasible`` or
-``singular``; tensions and residual are ``nan`` unless optimal.
+``singular``; tensions and residual are ``nan`` unless optimal. It is written atomically
+(:func:`cdpr_sym.atomic.atomic_path`).
 """
 
 from __future__ import annotations
@@ -23,12 +25,16 @@ import csv
 import dataclasses
 import math
 import os
+import stat
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from cdpr_sym.atomic import atomic_path
 from cdpr_sym.errors import InputError
+from cdpr_sym.memory import check_memory
 from cdpr_sym.tension.problem import INFEASIBLE, OPTIMAL, STATUS_NAMES, TensionResult
 
 POSE = ("x", "y", "z", "theta", "phi", "psi")
@@ -69,24 +75,18 @@ def read_csv(path: str | Path) -> Trajectory:
         Missing file, bad header, wrong number of fields, a non-number, t not increasing.
     """
     path = Path(path)
-    try:
-        handle = path.open(newline="", encoding="utf-8")
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read the trajectory: {exc.strerror}") from None
-    with handle:
-        try:
-            rows = list(csv.reader(handle))
-        except (csv.Error, UnicodeDecodeError) as exc:
-            raise InputError(f"{path}: not a readable CSV file: {exc}") from None
-    if not rows or not any(cell.strip() for cell in rows[0]):
+    check_memory(_count_lines(path) * _BYTES_PER_LINE, f"reading the trajectory {path}")
+    rows = _read_rows(path)
+    first = next(rows, None)
+    if first is None or not any(cell.strip() for cell in first[1]):
         raise InputError(f"{path}: line 1: expected a header starting t,x,y,z,theta,phi,psi")
-    header = [cell.strip() for cell in rows[0]]
+    header = [cell.strip() for cell in first[1]]
     known = set(REQUIRED) | set(RATES) | set(ACCELERATIONS)
     for name in header:
         if name not in known:
             raise InputError(
-                f"{path}: line 1: unknown column {name!r} (expected t,x,y,z,theta,phi,psi and "
-                "optionally xd..psid, xdd..psidd)"
+                f"{path}: line 1: unknown column {_cut(name)!r} (expected t,x,y,z,theta,"
+                "phi,psi and optionally xd..psid, xdd..psidd)"
             )
     for name in set(header):
         if header.count(name) > 1:
@@ -107,7 +107,7 @@ def read_csv(path: str | Path) -> Trajectory:
     index = {name: i for i, name in enumerate(header)}
     values: list[list[float]] = []
     lines: list[int] = []
-    for lineno, row in enumerate(rows[1:], start=2):
+    for lineno, row in rows:
         if not any(cell.strip() for cell in row):
             continue
         if len(row) != len(header):
@@ -120,12 +120,13 @@ def read_csv(path: str | Path) -> Trajectory:
                 value = float(cell)
             except ValueError:
                 raise InputError(
-                    f"{path}: line {lineno}: column {name}: expected a number, got {cell.strip()!r}"
+                    f"{path}: line {lineno}: column {name}: expected a number, got "
+                    f"{_cut(cell.strip())!r}"
                 ) from None
             if not math.isfinite(value):
                 raise InputError(
                     f"{path}: line {lineno}: column {name}: expected a finite number, got "
-                    f"{cell.strip()!r}"
+                    f"{_cut(cell.strip())!r}"
                 )
             parsed.append(value)
         values.append(parsed)
@@ -149,6 +150,55 @@ def read_csv(path: str | Path) -> Trajectory:
             "derivatives (or give the xd..psid and xdd..psidd columns)"
         )
     return Trajectory(t, q, qd, qdd, np.array(lines))
+
+
+#: Memory per CSV line while reading [bytes]: up to 19 floats in a list (32 bytes each with
+#: its pointer), the array (8 each), the line number, with room for the list overheads.
+_BYTES_PER_LINE = 19 * 40 + 200
+
+
+def _count_lines(path: Path) -> int:
+    """Lines of a file, counted in 1 MiB blocks (0 when it cannot be opened: the reader then
+    names the error)."""
+    count = 0
+    try:
+        with path.open("rb") as handle:
+            if not stat.S_ISREG(os.fstat(handle.fileno()).st_mode):
+                return 0
+            while block := handle.read(1 << 20):
+                count += block.count(b"\n")
+    except OSError:
+        return 0
+    return count + 1
+
+
+def _cut(text: str, limit: int = 40) -> str:
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _read_rows(path: Path) -> Iterator[tuple[int, list[str]]]:
+    """The rows of a CSV regular file with the line of each (a UTF-8 byte-order mark
+    skipped); errors name the file and the line."""
+    try:
+        handle = path.open(newline="", encoding="utf-8-sig")
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read the trajectory: {exc.strerror or exc}") from None
+    with handle:
+        if not stat.S_ISREG(os.fstat(handle.fileno()).st_mode):
+            raise InputError(f"{path}: not a regular file (a device, pipe or socket)")
+        reader = csv.reader(handle)
+        while True:
+            try:
+                row = next(reader)
+            except StopIteration:
+                return
+            except csv.Error as exc:
+                raise InputError(f"{path}: line {reader.line_num}: not valid CSV: {exc}") from None
+            except UnicodeDecodeError as exc:
+                raise InputError(
+                    f"{path}: line {reader.line_num + 1}: not UTF-8 text ({exc.reason})"
+                ) from None
+            yield reader.line_num, row
 
 
 def derivatives(
@@ -281,21 +331,15 @@ def _concatenate(parts: list[TensionResult]) -> TensionResult:
 
 def write_csv(path: str | Path, t: np.ndarray, result: TensionResult) -> None:
     """Write ``t,status,f1..fm,residual`` (floats in shortest round-trip form, ``nan`` where
-    not optimal), through a temporary file renamed into place."""
+    not optimal), atomically: the old file stays whole until the new one is complete."""
     path = Path(path)
     m = result.tensions.shape[1]
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        with tmp.open("w", newline="", encoding="utf-8") as handle:
-            writer = csv.writer(handle, lineterminator="\n")
-            writer.writerow(["t", "status"] + [f"f{i}" for i in range(1, m + 1)] + ["residual"])
-            for k in range(len(result)):
-                writer.writerow(
-                    [repr(float(t[k])), STATUS_NAMES[int(result.status[k])]]
-                    + [repr(float(v)) for v in result.tensions[k]]
-                    + [repr(float(result.residual[k]))]
-                )
-        os.replace(tmp, path)
-    except OSError as exc:
-        tmp.unlink(missing_ok=True)
-        raise InputError(f"{path}: cannot write the output: {exc.strerror}") from None
+    with atomic_path(path, "out") as tmp, tmp.open("w", newline="", encoding="utf-8") as handle:
+        writer = csv.writer(handle, lineterminator="\n")
+        writer.writerow(["t", "status"] + [f"f{i}" for i in range(1, m + 1)] + ["residual"])
+        for k in range(len(result)):
+            writer.writerow(
+                [repr(float(t[k])), STATUS_NAMES[int(result.status[k])]]
+                + [repr(float(v)) for v in result.tensions[k]]
+                + [repr(float(result.residual[k]))]
+            )
