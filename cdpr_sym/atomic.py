@@ -44,8 +44,10 @@ def _alive(pid: int) -> bool:
 
 
 def remove_stale_temps(path: Path) -> list[Path]:
-    """Remove the temporary files of ``path`` left by processes that no longer run (killed
-    by SIGKILL while writing); returns the files removed."""
+    """Remove the temporary files and folders of ``path`` left by processes that no longer
+    run (killed by SIGKILL while writing); returns what was removed."""
+    import shutil
+
     removed = []
     folder = path.parent
     try:
@@ -59,9 +61,27 @@ def remove_stale_temps(path: Path) -> list[Path]:
         if _alive(int(match["pid"])):
             continue
         with contextlib.suppress(OSError):
-            os.unlink(entry.path)
+            if entry.is_dir(follow_symlinks=False):
+                shutil.rmtree(entry.path)
+            else:
+                os.unlink(entry.path)
             removed.append(Path(entry.path))
     return removed
+
+
+def temp_folder(path: str | Path) -> Path:
+    """Create a fresh, empty temporary folder beside ``path`` (``.NAME.tmp-PID-XXXXXXXX``),
+    after removing those that killed processes left; the caller removes it."""
+    path = Path(path).resolve()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    remove_stale_temps(path)
+    while True:
+        tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}-{secrets.token_hex(4)}")
+        try:
+            tmp.mkdir()
+            return tmp
+        except FileExistsError:
+            continue
 
 
 def check_output(path: str | Path, force: bool, what: str = "output") -> Path:
@@ -161,3 +181,34 @@ def write_bytes(path: str | Path, data: bytes, what: str = "output") -> Path:
     with atomic_path(path, what) as tmp:
         tmp.write_bytes(data)
     return path
+
+
+@contextlib.contextmanager
+def staged_folder(folder: str | Path, what: str = "output") -> Iterator[Path]:
+    """A temporary folder beside ``folder`` to write several files into; on success each
+    file is moved into ``folder`` (created if needed) by :func:`os.replace`, so every file
+    there is either its old or its complete new version. The temporary folder is removed in
+    every case (an exception, SIGINT, SIGTERM).
+
+    Yields
+    ------
+    pathlib.Path
+        The empty temporary folder.
+    """
+    import shutil
+
+    folder = Path(folder)
+    try:
+        tmp = temp_folder(folder)
+    except OSError as exc:
+        raise InputError(f"{what} {folder}: cannot write next to it: {exc.strerror}") from None
+    try:
+        yield tmp
+        folder.mkdir(exist_ok=True)
+        for entry in sorted(tmp.iterdir()):
+            os.replace(entry, folder / entry.name)
+        _fsync_folder(folder)
+    except OSError as exc:
+        raise InputError(f"{what} {folder}: cannot write: {exc.strerror or exc}") from None
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)

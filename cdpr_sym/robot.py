@@ -31,6 +31,19 @@ NAME_PATTERN = re.compile(r"[a-z][a-z0-9_]*\Z")
 MAX_NAME_LENGTH = 64
 #: Largest robot file read [bytes]; a robot of 100,000 cables takes about 10 MB.
 MAX_FILE_BYTES = 32 * 1024 * 1024
+#: Largest magnitude of each kind of number in a robot file: generous physical ranges (a
+#: platform of a million tonnes, cables of a thousand kilometres) that keep every quantity the
+#: model computes from them (M ~ mass x length^2, wrenches, their products) far from overflow;
+#: tension limits beyond 1e100 N would overflow sums of squares of tensions.
+BOUNDS = {
+    "length": (1e6, "m"),
+    "angle": (1e3, "rad"),
+    "mass": (1e12, "kg"),
+    "inertia": (1e15, "kg m^2"),
+    "gravity": (1e4, "m/s^2"),
+    "force": (1e100, "N"),
+    "winch": (1e9, "(SI)"),
+}
 _BARE_KEY = re.compile(r"[A-Za-z0-9_-]+\Z")
 
 _TOP_KEYS = {"name", "description", "gravity", "platform", "limits", "winch", "cables"}
@@ -298,7 +311,7 @@ class _Validator:
                 raise self.fail(_join(path, key), "missing required key")
         return value
 
-    def number(self, value: Any, path: str) -> float:
+    def number(self, value: Any, path: str, kind: str | None = None) -> float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise self.fail(path, f"expected a number, got {_type_name(value)}")
         if isinstance(value, int) and abs(value) > sys.float_info.max:
@@ -309,20 +322,31 @@ class _Validator:
             )
         if not math.isfinite(value):
             raise self.fail(path, f"expected a finite number, got {value}")
+        if kind is not None:
+            bound, unit = BOUNDS[kind]
+            if abs(value) > bound:
+                raise self.fail(
+                    path,
+                    f"expected a {kind} of magnitude at most {bound:g} {unit} (a larger one "
+                    f"is not a physical robot), got {float(value):g}",
+                )
         return float(value)
 
-    def vector(self, value: Any, path: str, n: int) -> np.ndarray:
+    def vector(
+        self, value: Any, path: str, n: int, kinds: str | tuple[str, ...] | None = None
+    ) -> np.ndarray:
         if not isinstance(value, list):
             raise self.fail(path, f"expected {n} numbers, got {_type_name(value)}")
         if len(value) != n:
             raise self.fail(path, f"expected {n} numbers, got {len(value)}")
-        return np.array([self.number(v, f"{path}[{i}]") for i, v in enumerate(value)])
+        kinds = (kinds,) * n if kinds is None or isinstance(kinds, str) else kinds
+        return np.array([self.number(v, f"{path}[{i}]", kinds[i]) for i, v in enumerate(value)])
 
-    def matrix3(self, value: Any, path: str) -> np.ndarray:
+    def matrix3(self, value: Any, path: str, kind: str | None = None) -> np.ndarray:
         if not isinstance(value, list) or len(value) != 3:
             got = len(value) if isinstance(value, list) else _type_name(value)
             raise self.fail(path, f"expected a 3x3 matrix (3 rows of 3 numbers), got {got} rows")
-        return np.array([self.vector(row, f"{path}[{i}]", 3) for i, row in enumerate(value)])
+        return np.array([self.vector(row, f"{path}[{i}]", 3, kind) for i, row in enumerate(value)])
 
     # -- the document ----------------------------------------------------------------------
 
@@ -347,36 +371,38 @@ class _Validator:
         if not isinstance(description, str):
             raise self.fail("description", f"expected a string, got {_type_name(description)}")
         gravity = (
-            self.vector(doc["gravity"], "gravity", 3)
+            self.vector(doc["gravity"], "gravity", 3, "gravity")
             if "gravity" in doc
             else np.array([0.0, 0.0, -9.81])
         )
 
         plat = self.table(doc["platform"], "platform", _PLATFORM_KEYS, {"mass", "inertia"})
-        mass = self.number(plat["mass"], "platform.mass")
+        mass = self.number(plat["mass"], "platform.mass", "mass")
         if mass <= 0:
             raise self.fail("platform.mass", f"expected a mass > 0, got {mass:g}")
-        com = self.vector(plat["com"], "platform.com", 3) if "com" in plat else np.zeros(3)
-        inertia = self.matrix3(plat["inertia"], "platform.inertia")
+        com = (
+            self.vector(plat["com"], "platform.com", 3, "length") if "com" in plat else np.zeros(3)
+        )
+        inertia = self.matrix3(plat["inertia"], "platform.inertia", "inertia")
         self.check_inertia(inertia)
         home = (
-            self.vector(plat["home"], "platform.home", 6)
+            self.vector(plat["home"], "platform.home", 6, ("length",) * 3 + ("angle",) * 3)
             if "home" in plat
             else np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
         )
 
         lim = self.table(doc["limits"], "limits", _LIMIT_KEYS, _LIMIT_KEYS)
-        fmin = self.number(lim["fmin"], "limits.fmin")
-        fmax = self.number(lim["fmax"], "limits.fmax")
+        fmin = self.number(lim["fmin"], "limits.fmin", "force")
+        fmax = self.number(lim["fmax"], "limits.fmax", "force")
         self.check_limits(fmin, fmax, "limits")
 
         winch = None
         if "winch" in doc:
             w = self.table(doc["winch"], "winch", _WINCH_KEYS, _WINCH_KEYS)
             winch = Winch(
-                inertia=self.number(w["inertia"], "winch.inertia"),
-                damping=self.number(w["damping"], "winch.damping"),
-                radius=self.number(w["radius"], "winch.radius"),
+                inertia=self.number(w["inertia"], "winch.inertia", "winch"),
+                damping=self.number(w["damping"], "winch.damping", "winch"),
+                radius=self.number(w["radius"], "winch.radius", "winch"),
             )
             if winch.inertia < 0:
                 raise self.fail("winch.inertia", f"expected >= 0, got {winch.inertia:g}")
@@ -396,10 +422,10 @@ class _Validator:
         for i, cable in enumerate(cables, start=1):
             path = f"cables[{i}]"
             self.table(cable, path, _CABLE_KEYS, {"anchor", "attachment"})
-            anchors.append(self.vector(cable["anchor"], f"{path}.anchor", 3))
-            attachments.append(self.vector(cable["attachment"], f"{path}.attachment", 3))
-            lo = self.number(cable["fmin"], f"{path}.fmin") if "fmin" in cable else fmin
-            hi = self.number(cable["fmax"], f"{path}.fmax") if "fmax" in cable else fmax
+            anchors.append(self.vector(cable["anchor"], f"{path}.anchor", 3, "length"))
+            attachments.append(self.vector(cable["attachment"], f"{path}.attachment", 3, "length"))
+            lo = self.number(cable["fmin"], f"{path}.fmin", "force") if "fmin" in cable else fmin
+            hi = self.number(cable["fmax"], f"{path}.fmax", "force") if "fmax" in cable else fmax
             self.check_limits(lo, hi, path)
             fmins.append(lo)
             fmaxs.append(hi)

@@ -16,6 +16,7 @@ import argparse
 import importlib
 import os
 import sys
+from typing import NoReturn
 
 from cdpr_sym.errors import CdprError
 from cdpr_sym.signals import Terminated, handle_termination
@@ -35,11 +36,19 @@ COMMAND_MODULES = [
 ]
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line on stderr (exit status 2), with a pointer
+    to ``--help`` instead of the multi-line usage."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Build the argument parser with every registered subcommand."""
     from cdpr_sym import __version__
 
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="cdpr-sym",
         description=(
             "Symbolic modelling, code generation, tension distribution and robust "

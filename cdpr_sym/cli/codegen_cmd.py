@@ -42,19 +42,32 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--rbf-inputs",
         metavar="N",
-        type=positive_int,
+        type=_bounded(100),
         default=2,
         help="inputs of the generated RBF network (default 2, the paper's)",
     )
     p.add_argument(
         "--rbf-neurons",
         metavar="L",
-        type=positive_int,
+        type=_bounded(1000),
         default=7,
         help="hidden neurons of the generated RBF network (default 7, the paper's)",
     )
     add_json_argument(p)
     p.set_defaults(func=run)
+
+
+def _bounded(limit: int):  # noqa: ANN202 - an argparse type
+    """argparse type: an integer from 1 to ``limit`` (a bigger network is not a controller
+    anyone runs at 1 kHz, and its generated code would not fit in memory)."""
+
+    def parse(text: str) -> int:
+        value = positive_int(text)
+        if value > limit:
+            raise argparse.ArgumentTypeError(f"expected at most {limit}, got {text!r}")
+        return value
+
+    return parse
 
 
 class StderrProgress:

@@ -69,6 +69,48 @@ def positive_int(text: str) -> int:
     return value
 
 
+def non_negative_int(text: str) -> int:
+    """argparse type: an integer >= 0 (a seed)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
+    return value
+
+
+def add_force_argument(parser: argparse.ArgumentParser) -> None:
+    """Add ``--force``: the one rule for outputs (an existing one is replaced only with it)."""
+    parser.add_argument("--force", action="store_true", help="replace existing output files")
+
+
+def plot_formats() -> dict[str, str]:
+    """The image formats matplotlib writes, by file suffix (``png``, ``pdf``, ``svg``, ...)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    return dict(FigureCanvasAgg.get_supported_filetypes())
+
+
+def check_plot_output(path: str, force: bool, flag: str = "--plot") -> None:
+    """Refuse a figure file whose suffix matplotlib cannot write (naming the ones it can) or
+    that exists without ``--force``; checked before any computation."""
+    from pathlib import Path
+
+    from cdpr_sym.atomic import check_output
+    from cdpr_sym.errors import InputError
+
+    suffix = Path(path).suffix.lower().lstrip(".")
+    formats = plot_formats()
+    if suffix not in formats:
+        got = f"'.{suffix}'" if suffix else "no suffix"
+        raise InputError(
+            f"{flag} {path}: unsupported image format ({got}); the suffix picks the format, "
+            f"one of: {', '.join('.' + f for f in sorted(formats))}"
+        )
+    check_output(path, force, flag)
+
+
 def to_jsonable(value: Any) -> Any:
     """Convert numpy arrays (matrices as lists of rows) and scalars to JSON types.
 

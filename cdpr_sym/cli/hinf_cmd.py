@@ -97,6 +97,7 @@ def register(sub: argparse._SubParsersAction) -> None:
             "checked design marked (format from the suffix, e.g. .png; takes a few seconds)"
         ),
     )
+    p.add_argument("--force", action="store_true", help="replace an existing --plot file")
     add_json_argument(p)
     p.set_defaults(func=run)
 
@@ -196,20 +197,26 @@ def run(args: argparse.Namespace) -> int:
     """Check the design, print JSON or text, optionally draw the map; return the exit status."""
     from cdpr_sym.robust.design import check_design
 
+    if args.plot is not None:
+        from cdpr_sym.cli.common import check_plot_output
+
+        check_plot_output(args.plot, args.force, "--plot")
     design = check_design(args.k1, args.k2, args.kappa, args.rho2, args.Q, P=args.P, rtol=args.rtol)
     if args.plot is not None:
+        from cdpr_sym.atomic import atomic_path
         from cdpr_sym.cli.common import ProgressBar
         from cdpr_sym.robust.region import plot_region
 
-        path = plot_region(
-            args.plot,
-            design.k1,
-            design.k2,
-            design.Q,
-            point=(design.kappa, design.rho2),
-            progress=ProgressBar("hinf map"),
-        )
-        print(f"cdpr-sym hinf: wrote {path}", file=sys.stderr)
+        with atomic_path(args.plot, "--plot") as tmp:
+            plot_region(
+                tmp,
+                design.k1,
+                design.k2,
+                design.Q,
+                point=(design.kappa, design.rho2),
+                progress=ProgressBar("hinf map"),
+            )
+        print(f"cdpr-sym hinf: wrote {args.plot}", file=sys.stderr)
     if args.json:
         print_json(design.to_dict())
     else:

@@ -9,10 +9,32 @@ from cdpr_sym.cli.common import (
     add_json_argument,
     add_robot_argument,
     finite_float,
+    non_negative_int,
     positive_float,
     positive_int,
     print_json,
 )
+
+#: Largest RBF network per coordinate (the paper's has 7 neurons).
+MAX_NEURONS = 1000
+
+
+def neurons(text: str) -> int:
+    """argparse type: hidden neurons, 1 ..  MAX_NEURONS."""
+    value = positive_int(text)
+    if value > MAX_NEURONS:
+        raise argparse.ArgumentTypeError(
+            f"expected at most {MAX_NEURONS} neurons (the paper uses 7), got {text!r}"
+        )
+    return value
+
+
+def log_bytes(steps: float, cables: int, neurons: int) -> float:
+    """Memory of a simulation's logs [bytes]: per step the time, the reference (q, q', q''),
+    the pose, its noise, the tensions, the RBF weights (6 x neurons) and the saturation
+    flag, and the errors computed for the summary."""
+    return steps * (8.0 * (1 + 6 * 6 + cables + 6 * neurons) + 1)
+
 
 # Literal copies of cdpr_sym.control.CONTROLLERS and cdpr_sym.sim.scenarios.SCENARIOS, so that
 # building the parser imports no casadi (tests/test_simulate.py keeps them equal).
@@ -69,7 +91,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--noise", type=non_negative_float, default=0.0, metavar="SIGMA", help="noise on q"
     )
-    p.add_argument("--seed", type=int, default=0, help="seed of noise and initial weights")
+    p.add_argument(
+        "--seed",
+        type=non_negative_int,
+        default=0,
+        help="seed of noise and initial weights (an integer >= 0)",
+    )
     p.add_argument(
         "--model",
         choices=["nominal", "none"],
@@ -91,7 +118,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--Q", type=finite_float, nargs=4, metavar=("Q11", "Q12", "Q21", "Q22"), default=None
     )
     g.add_argument("--eta", type=non_negative_float, default=20.0, help="eta1 = eta2 = eta3")
-    g.add_argument("--neurons", type=positive_int, default=7)
+    g.add_argument(
+        "--neurons", type=neurons, default=7, help=f"per coordinate, 1 to {MAX_NEURONS} (7)"
+    )
     g.add_argument(
         "--centre-span",
         type=positive_float,
@@ -119,6 +148,7 @@ def run(args: argparse.Namespace) -> int:
     from cdpr_sym.cli.common import ProgressBar
     from cdpr_sym.control import RNACGains
     from cdpr_sym.errors import InputError
+    from cdpr_sym.memory import check_memory
     from cdpr_sym.robot import load_robot
     from cdpr_sym.robust import check_design
     from cdpr_sym.sim.closed_loop import simulate
@@ -160,6 +190,12 @@ def run(args: argparse.Namespace) -> int:
         scenario = sampled_scenario(Path(args.trajectory).name, traj.t, traj.q, qd, qdd)
     else:
         scenario = make_scenario(args.scenario or "step-z", spec.home)
+    duration = scenario.duration if args.duration is None else args.duration
+    steps = duration / args.dt
+    check_memory(
+        log_bytes(steps, spec.num_cables, args.neurons),
+        f"a simulation of {duration:g} s at dt = {args.dt:g} s ({steps:.4g} steps)",
+    )
     progress = ProgressBar(f"simulating {scenario.name} with {args.controller}")
     result = simulate(
         spec,
@@ -181,9 +217,11 @@ def run(args: argparse.Namespace) -> int:
     summary = result.summary()
     files = []
     if out is not None:
+        from cdpr_sym.atomic import staged_folder
         from cdpr_sym.sim.output import write_outputs
 
-        files = [str(f) for f in write_outputs(result, out)]
+        with staged_folder(out, "--out") as tmp:
+            files = [str(out / f.name) for f in write_outputs(result, tmp)]
     if args.json:
         doc = dict(summary)
         if files:

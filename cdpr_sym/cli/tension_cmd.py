@@ -6,7 +6,12 @@ import argparse
 import sys
 from pathlib import Path
 
-from cdpr_sym.cli.common import add_json_argument, add_robot_argument, pose_argument
+from cdpr_sym.cli.common import (
+    add_force_argument,
+    add_json_argument,
+    add_robot_argument,
+    pose_argument,
+)
 from cdpr_sym.errors import InputError
 
 OBJECTIVE_CHOICES = ("midpoint", "min-norm")
@@ -43,6 +48,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--trajectory", metavar="IN.csv", help="trajectory CSV to solve along")
     parser.add_argument("--out", metavar="OUT.csv", help="output CSV (with --trajectory)")
+    add_force_argument(parser)
     parser.add_argument(
         "--objective", choices=OBJECTIVE_CHOICES, default="midpoint", help="default: midpoint"
     )
@@ -131,7 +137,9 @@ def _run_pose(args: argparse.Namespace) -> int:
 def _run_trajectory(args: argparse.Namespace) -> int:
     import numpy as np
 
+    from cdpr_sym.atomic import check_output
     from cdpr_sym.cli.common import ProgressBar, print_json
+    from cdpr_sym.memory import check_memory
     from cdpr_sym.tension.trajectory import read_csv, solve_trajectory, write_csv
 
     if args.trajectory is None:
@@ -146,10 +154,13 @@ def _run_trajectory(args: argparse.Namespace) -> int:
         raise InputError(f"--trajectory: {src}: no such file")
     if dst.exists() and (dst.resolve() == src.resolve() or dst.samefile(src)):
         raise InputError(f"--out: {dst} is the input file; refusing to overwrite it")
-    if dst.is_dir():
-        raise InputError(f"--out: {dst} is a folder, expected a file name")
+    check_output(dst, args.force, "--out")
     traj = read_csv(src)
     solver = _solver(args)
+    m = solver.spec.num_cables
+    check_memory(
+        traj.t.size * 8.0 * (4 * m + 40), f"the tensions of {traj.t.size} samples x {m} cables"
+    )
     w_ext = None if args.wrench is None else np.array(args.wrench, dtype=float)
     bar = ProgressBar("tension")
     out = solve_trajectory(solver, traj.t, traj.q, traj.qd, traj.qdd, w_ext, progress=bar)

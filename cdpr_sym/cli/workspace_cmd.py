@@ -4,8 +4,19 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
-from cdpr_sym.cli.common import add_json_argument, add_robot_argument, finite_float
+from cdpr_sym.cli.common import (
+    add_force_argument,
+    add_json_argument,
+    add_robot_argument,
+    finite_float,
+)
+from cdpr_sym.errors import InputError
+
+#: Memory per grid pose [bytes]: the pose (6 floats), its meshgrid coordinates (3) while the
+#: grid is built, the position kept in the result (3), the verdict and its chunk copy.
+BYTES_PER_POSE = 8 * (6 + 3 + 3) + 2
 
 
 def _axis(flag: str) -> dict:
@@ -47,14 +58,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="default: wrench-feasible",
     )
     parser.add_argument("--out", metavar="CSV", help="write rows x,y,z,inside")
-    parser.add_argument("--plot", metavar="PNG", help="write a 3D scatter plot")
+    parser.add_argument(
+        "--plot", metavar="PNG", help="write a 3D scatter plot (format from the suffix: .png, ...)"
+    )
+    add_force_argument(parser)
     add_json_argument(parser)
     parser.set_defaults(func=run)
 
 
 def _parse_axis(values: list[str], name: str) -> tuple[float, float, int]:
-    from cdpr_sym.errors import InputError
-
     try:
         lo, hi = finite_float(values[0]), finite_float(values[1])
     except argparse.ArgumentTypeError as exc:
@@ -63,29 +75,45 @@ def _parse_axis(values: list[str], name: str) -> tuple[float, float, int]:
         n = int(values[2])
     except ValueError:
         raise InputError(f"--{name}: N must be an integer >= 1, got {values[2]!r}") from None
+    if n < 1:
+        raise InputError(f"--{name}: N must be an integer >= 1, got {values[2]!r}")
     return lo, hi, n
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``cdpr-sym workspace``."""
-    from cdpr_sym.cli.common import ProgressBar, print_json
+    from cdpr_sym.atomic import atomic_path, check_output
+    from cdpr_sym.cli.common import ProgressBar, check_plot_output, print_json
+    from cdpr_sym.memory import check_memory
     from cdpr_sym.robot import load_robot
     from cdpr_sym.tension import workspace
 
-    axes = [workspace.grid_axis(_parse_axis(getattr(args, k), k), k) for k in ("x", "y", "z")]
+    bounds = [_parse_axis(getattr(args, k), k) for k in ("x", "y", "z")]
+    poses = float(bounds[0][2]) * float(bounds[1][2]) * float(bounds[2][2])
+    sizes = " x ".join(str(b[2]) for b in bounds)
+    check_memory(BYTES_PER_POSE * poses, f"the workspace grid of {sizes} = {poses:.4g} poses")
+    if args.out:
+        check_output(args.out, args.force, "--out")
+    if args.plot:
+        check_plot_output(args.plot, args.force, "--plot")
+    if args.out and args.plot and Path(args.out).resolve() == Path(args.plot).resolve():
+        raise InputError(f"--out and --plot name the same file {args.out}")
+    axes = [workspace.grid_axis(b, k) for b, k in zip(bounds, ("x", "y", "z"), strict=True)]
     spec = load_robot(args.robot)
     bar = ProgressBar("workspace")
     result = workspace.compute(
         spec, *axes, orientation=args.orientation, criterion=args.criterion, progress=bar
     )
     if args.out:
-        workspace.write_csv(args.out, result)
+        with atomic_path(args.out, "--out") as tmp:
+            workspace.write_csv(tmp, result)
     if args.plot:
-        workspace.plot_png(
-            args.plot,
-            result,
-            title=f"{spec.name} {result.criterion}: {result.count}/{result.poses} poses",
-        )
+        with atomic_path(args.plot, "--plot") as tmp:
+            workspace.plot_png(
+                tmp,
+                result,
+                title=f"{spec.name} {result.criterion}: {result.count}/{result.poses} poses",
+            )
     if args.json:
         print_json(
             {

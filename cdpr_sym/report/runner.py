@@ -1,9 +1,12 @@
 """``build_report``: run the stages, write index.md, index.html and report.json, move into place.
 
-Atomicity: everything is written into a fresh hidden folder next to the output folder DIR and
-renamed to DIR only when complete. An existing non-empty DIR is refused unless ``force``; with
-``force`` it is replaced only once the new report is complete. An error outside the stages (or
-an interrupt) removes the temporary folder and leaves DIR as it was. A stage that fails is
+Atomicity: everything is written into a fresh hidden folder next to the output folder DIR
+(``.DIR.tmp-PID-XXXXXXXX``, :func:`cdpr_sym.atomic.temp_folder`) and renamed to DIR only when
+complete. An existing non-empty DIR is refused unless ``force``; with
+``force`` it is replaced only once the new report is complete. An error outside the stages, an
+interrupt (SIGINT) or a termination (SIGTERM, SIGHUP: :mod:`cdpr_sym.signals`, installed by the
+command line) removes the temporary folder and leaves DIR as it was; a folder left by SIGKILL
+is removed by the next report. A stage that fails is
 part of a complete report: shown as failed, with its error.
 """
 
@@ -21,6 +24,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
 
+from cdpr_sym.atomic import temp_folder
 from cdpr_sym.errors import InputError
 from cdpr_sym.report.document import FAILED, Document, Section
 from cdpr_sym.report.settings import ReportSettings
@@ -132,17 +136,6 @@ def check_out(out: Path, force: bool) -> None:
         )
 
 
-def _new_folder(parent: Path, stem: str) -> Path:
-    parent.mkdir(parents=True, exist_ok=True)
-    while True:
-        path = parent / f".{stem}.tmp-{secrets.token_hex(4)}"
-        try:
-            path.mkdir()
-            return path
-        except FileExistsError:
-            continue
-
-
 def _commit(tmp: Path, out: Path, force: bool) -> None:
     """Rename the complete ``tmp`` to ``out`` (replacing it with ``force``)."""
     check_out(out, force)  # it may have changed while the report ran
@@ -249,7 +242,7 @@ def build_report(
     )
     start = time.perf_counter()
     try:
-        tmp = _new_folder(out.resolve().parent, out.resolve().name)
+        tmp = temp_folder(out)
     except OSError as exc:
         raise InputError(f"--out {out}: cannot write next to it: {exc.strerror}") from None
     try:
