@@ -240,16 +240,19 @@ def read_robot_text(path: Path, limit: int = MAX_FILE_BYTES) -> str:
     import stat
 
     try:
-        with path.open("rb") as handle:
-            mode = os.fstat(handle.fileno()).st_mode
-            if not stat.S_ISREG(mode):
-                raise InputError(
-                    f"{path}: not a regular file (a device, pipe or socket); expected a robot "
-                    "TOML file"
-                )
-            data = handle.read(limit + 1)
+        # O_NONBLOCK: opening a FIFO must not wait for a writer; refused just below anyway
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
     except OSError as exc:
         raise InputError(f"{path}: cannot read the robot file: {exc.strerror or exc}") from None
+    with os.fdopen(fd, "rb") as handle:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            raise InputError(
+                f"{path}: not a regular file (a device, pipe or socket); expected a robot TOML file"
+            )
+        try:
+            data = handle.read(limit + 1)
+        except OSError as exc:
+            raise InputError(f"{path}: cannot read the robot file: {exc.strerror or exc}") from None
     if len(data) > limit:
         raise InputError(
             f"{path}: larger than the {limit // (1024 * 1024)} MiB limit of a robot file"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -188,6 +189,54 @@ MALFORMED = [
         BASE + "[winch]\ninertia = 0.1\ndamping = 0.0\nradius = 0.0\n",
         "winch.radius: expected a radius > 0",
     ),
+    # issue 11: these were internal errors (exit 1) or unreadable messages
+    (
+        "nesting-500",
+        _mutate(BASE, "mass = 25.0", "mass = 25.0\nx = " + "[" * 500 + "]" * 500),
+        "line 10: arrays or inline tables nested too deeply",
+    ),
+    (
+        "int-above-double",
+        _mutate(BASE, "mass = 25.0", "mass = 2" + "0" * 309),
+        "platform.mass: expected a number within +-1.798e+308 (a double), got an integer of "
+        "about 310 digits",
+    ),
+    (
+        "int-beyond-digit-limit",
+        _mutate(BASE, "mass = 25.0", "mass = 1" + "0" * 5000),
+        "not valid TOML",
+    ),
+    (
+        "invisible-key",
+        _mutate(BASE, "home = ", '"home\u200b" = '),
+        'platform."home\\u200b": unknown key',
+    ),
+    ("blank-key", _mutate(BASE, "mass = 25.0", '"mass " = 25.0'), 'platform."mass ": unknown key'),
+    (
+        "nbsp-key",
+        _mutate(BASE, "anchor = [2.0, -1.5, 2.0]", '"anchor\u00a0" = [2.0, -1.5, 2.0]'),
+        'cables[3]."anchor\\u00a0": unknown key',
+    ),
+    (
+        "name-too-long",
+        _mutate(BASE, 'name = "ipanema1"', f'name = "{"a" * 65}"'),
+        "name: expected at most 64 characters",
+    ),
+    (
+        "anchor-too-far",
+        _mutate(BASE, "anchor = [2.0, -1.5, 2.0]", "anchor = [2.0, -1.5, 2e6]"),
+        "cables[3].anchor[2]: expected a length of magnitude at most 1e+06 m",
+    ),
+    (
+        "fmax-too-large",
+        _mutate(BASE, "fmax = 720.0", "fmax = 1e300"),
+        "limits.fmax: expected a force of magnitude at most 1e+100 N",
+    ),
+    (
+        "mass-too-large",
+        _mutate(BASE, "mass = 25.0", "mass = 1e300"),
+        "platform.mass: expected a mass of magnitude at most 1e+12 kg",
+    ),
     (
         "cables-type",
         _mutate(BASE, 'name = "ipanema1"', 'name = "ipanema1"\ncables = 3').split("[[cables]]")[0],
@@ -226,3 +275,97 @@ def test_no_traceback_from_the_console_script(tmp_path: Path) -> None:
     assert proc.returncode == 2
     assert "platform.mass: expected a mass > 0" in proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+def test_name_of_64_characters_is_accepted() -> None:
+    name = "a" * 64
+    spec = parse_robot(_mutate(BASE, 'name = "ipanema1"', f'name = "{name}"'), "x.toml")
+    assert spec.name == name
+
+
+def test_huge_inertia_is_checked_without_overflow() -> None:
+    """Entries near the bound are scaled before the symmetry and eigenvalue checks: the
+    verdicts are those of the scaled matrix, with no overflow warning."""
+    import warnings
+
+    text = _mutate(BASE, "[[14.0, 0.0, 0.0]", "[[1e15, 0.0, 0.0]")
+    text = _mutate(text, "[0.0, 14.0, 0.0]", "[0.0, 1e15, 0.0]")
+    text = _mutate(text, "[0.0, 0.0, 14.0]]", "[0.0, 0.0, 1e15]]")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        spec = parse_robot(text, "x.toml")
+        np.testing.assert_array_equal(spec.inertia, 1e15 * np.eye(3))
+        with pytest.raises(InputError, match="expected a symmetric"):
+            parse_robot(_mutate(text, "[[1e15, 0.0, 0.0]", "[[1e15, -1e15, 0.0]"), "x.toml")
+
+
+def test_device_and_fifo_are_refused_before_reading(tmp_path: Path) -> None:
+    """`show /dev/zero` read without bound; a FIFO would block forever."""
+    import os
+
+    for path in (Path("/dev/zero"), tmp_path / "fifo"):
+        if path.name == "fifo":
+            os.mkfifo(path)
+        elif not path.exists():
+            continue
+        with pytest.raises(InputError, match="not a regular file"):
+            load_robot(path)
+
+
+def test_file_larger_than_the_limit_is_refused(tmp_path: Path) -> None:
+    from cdpr_sym.robot import read_robot_text
+
+    path = tmp_path / "big.toml"
+    path.write_text(BASE + "#" * 2000 + "\n")
+    assert read_robot_text(path, limit=len(BASE) + 2001) == path.read_text()
+    with pytest.raises(InputError, match=r"big.toml: larger than the .* limit"):
+        read_robot_text(path, limit=len(BASE))
+
+
+def test_not_utf8_names_the_byte(tmp_path: Path) -> None:
+    path = tmp_path / "latin1.toml"
+    path.write_bytes(BASE.encode() + b"# caf\xe9\n")
+    with pytest.raises(InputError, match=rf"not UTF-8 text \(byte {len(BASE) + 5}"):
+        load_robot(path)
+
+
+def _many_cables(m: int, duplicate: tuple[int, int] | None = None) -> str:
+    """A robot of m distinct cables on a helix (optionally cable j a copy of cable i)."""
+    lines = [BASE[: BASE.index("[[cables]]")]]
+    for k in range(m):
+        src = k if duplicate is None or k != duplicate[1] else duplicate[0]
+        angle = 0.001 * src
+        lines.append(
+            f"[[cables]]\nanchor = [{2 * math.cos(angle)!r}, {2 * math.sin(angle)!r}, {1e-4 * src!r}]\n"
+            "attachment = [0.1, 0.0, 0.0]\n"
+        )
+    return "".join(lines)
+
+
+def test_duplicate_check_scales_to_many_cables() -> None:
+    """10,000 cables took over 60 s in `show` (pairwise comparison): 20,000 now validate in
+    well under a few seconds, and the time grows about linearly (loose: 4x the cables take
+    less than 12x the time)."""
+    import time
+
+    def seconds(m: int) -> float:
+        text = _many_cables(m)
+        start = time.perf_counter()
+        spec = parse_robot(text, "many.toml")
+        assert spec.num_cables == m
+        return time.perf_counter() - start
+
+    small, big = seconds(5000), seconds(20000)
+    assert big < 5.0, big
+    assert big < 12 * max(small, 0.02), (small, big)
+
+
+def test_duplicates_among_many_cables_are_found_and_named() -> None:
+    with pytest.raises(
+        InputError, match=r"cables\[15001\]: same anchor and attachment as cables\[7\]"
+    ):
+        parse_robot(_many_cables(20000, duplicate=(6, 15000)), "many.toml")
+    # -0.0 and 0.0 are the same coordinate
+    text = BASE + CABLE.replace("0.0]\nattachment", "-0.0]\nattachment")
+    with pytest.raises(InputError, match=r"cables\[9\]: same anchor and attachment as cables\[8\]"):
+        parse_robot(text, "x.toml")
