@@ -15,8 +15,9 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import re
 import sys
-from typing import NoReturn
+from typing import Any, NoReturn
 
 from cdpr_sym.errors import CdprError
 from cdpr_sym.signals import Terminated, handle_termination
@@ -39,6 +40,13 @@ COMMAND_MODULES = [
 class _Parser(argparse.ArgumentParser):
     """An argument parser whose errors are one line on stderr (exit status 2), with a pointer
     to ``--help`` instead of the multi-line usage."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        # "-1e-3", "-2.5E+2", "-inf" are numbers, not options (argparse knows only "-1", "-.5")
+        self._negative_number_matcher = re.compile(
+            r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|infinity|nan)$", re.IGNORECASE
+        )
 
     def error(self, message: str) -> NoReturn:
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")

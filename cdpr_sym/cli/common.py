@@ -27,12 +27,33 @@ def add_json_argument(parser: argparse.ArgumentParser) -> None:
     )
 
 
+#: Largest magnitude of each number of ``--q`` [m, rad], ``--qd`` [m/s, rad/s] and ``--qdd``
+#: [m/s^2, rad/s^2]: far beyond any robot, and small enough that nothing computed from them
+#: (lengths, M q'', C q', their squares) overflows.
+STATE_BOUNDS = {"--q": 1e6, "--qd": 1e6, "--qdd": 1e9}
+
+
+def bounded_float(bound: float):  # noqa: ANN201 - an argparse type
+    """argparse type: a finite float of magnitude at most ``bound``."""
+
+    def parse(text: str) -> float:
+        value = finite_float(text)
+        if abs(value) > bound:
+            raise argparse.ArgumentTypeError(
+                f"expected a number of magnitude at most {bound:g}, got {text!r}"
+            )
+        return value
+
+    return parse
+
+
 def pose_argument(parser: argparse.ArgumentParser, flag: str, help_text: str) -> None:
-    """Add a six-number pose-like option (``--q X Y Z TH PH PS``)."""
+    """Add a six-number pose-like option (``--q X Y Z TH PH PS``), each number bounded by
+    :data:`STATE_BOUNDS`."""
     parser.add_argument(
         flag,
         nargs=6,
-        type=finite_float,
+        type=bounded_float(STATE_BOUNDS.get(flag, 1e6)),
         metavar=("X", "Y", "Z", "TH", "PH", "PS"),
         default=None,
         help=help_text,

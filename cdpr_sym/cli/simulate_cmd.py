@@ -184,9 +184,14 @@ def run(args: argparse.Namespace) -> int:
         from cdpr_sym.tension.trajectory import derivatives, read_csv
 
         traj = read_csv(args.trajectory)
-        qd, qdd = (
-            (traj.qd, traj.qdd) if traj.qdd is not None else derivatives(traj.t, traj.q, traj.qd)
-        )
+        try:
+            qd, qdd = (
+                (traj.qd, traj.qdd)
+                if traj.qdd is not None
+                else derivatives(traj.t, traj.q, traj.qd)
+            )
+        except InputError as exc:
+            raise InputError(f"{args.trajectory}: {exc}") from None
         scenario = sampled_scenario(Path(args.trajectory).name, traj.t, traj.q, qd, qdd)
     else:
         scenario = make_scenario(args.scenario or "step-z", spec.home)

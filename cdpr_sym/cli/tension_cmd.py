@@ -163,7 +163,10 @@ def _run_trajectory(args: argparse.Namespace) -> int:
     )
     w_ext = None if args.wrench is None else np.array(args.wrench, dtype=float)
     bar = ProgressBar("tension")
-    out = solve_trajectory(solver, traj.t, traj.q, traj.qd, traj.qdd, w_ext, progress=bar)
+    try:
+        out = solve_trajectory(solver, traj.t, traj.q, traj.qd, traj.qdd, w_ext, progress=bar)
+    except InputError as exc:  # derivatives from the samples: name the file
+        raise InputError(f"{src}: {exc}") from None
     write_csv(dst, out.t, out.result)
     res = out.result
     summary = out.summary()

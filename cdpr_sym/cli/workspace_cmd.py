@@ -7,10 +7,11 @@ import sys
 from pathlib import Path
 
 from cdpr_sym.cli.common import (
+    STATE_BOUNDS,
     add_force_argument,
     add_json_argument,
     add_robot_argument,
-    finite_float,
+    bounded_float,
 )
 from cdpr_sym.errors import InputError
 
@@ -46,7 +47,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--orientation",
         nargs=3,
-        type=finite_float,
+        type=bounded_float(STATE_BOUNDS["--q"]),
         metavar=("TH", "PH", "PS"),
         default=[0.0, 0.0, 0.0],
         help="theta phi psi of every pose [rad] (default 0 0 0)",
@@ -68,7 +69,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def _parse_axis(values: list[str], name: str) -> tuple[float, float, int]:
     try:
-        lo, hi = finite_float(values[0]), finite_float(values[1])
+        lo, hi = (bounded_float(STATE_BOUNDS["--q"])(v) for v in values[:2])
     except argparse.ArgumentTypeError as exc:
         raise InputError(f"--{name}: {exc}") from None
     try:

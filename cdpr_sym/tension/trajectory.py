@@ -41,6 +41,11 @@ POSE = ("x", "y", "z", "theta", "phi", "psi")
 RATES = tuple(c + "d" for c in POSE)
 ACCELERATIONS = tuple(c + "dd" for c in POSE)
 REQUIRED = ("t",) + POSE
+#: Largest magnitude of a pose [m, rad], rate and acceleration in a trajectory (as the command
+#: line's --q, --qd, --qdd): far beyond any robot, never near overflow.
+POSE_BOUND, RATE_BOUND, ACCELERATION_BOUND = 1e6, 1e6, 1e9
+_BOUND = {c: POSE_BOUND for c in POSE} | {c: RATE_BOUND for c in RATES}
+_BOUND |= {c: ACCELERATION_BOUND for c in ACCELERATIONS} | {"t": 1e12}
 
 
 @dataclasses.dataclass
@@ -128,6 +133,11 @@ def read_csv(path: str | Path) -> Trajectory:
                     f"{path}: line {lineno}: column {name}: expected a finite number, got "
                     f"{_cut(cell.strip())!r}"
                 )
+            if abs(value) > _BOUND[name]:
+                raise InputError(
+                    f"{path}: line {lineno}: column {name}: expected a magnitude at most "
+                    f"{_BOUND[name]:g}, got {_cut(cell.strip())!r}"
+                )
             parsed.append(value)
         values.append(parsed)
         lines.append(lineno)
@@ -210,8 +220,19 @@ def derivatives(
     q = np.asarray(q, dtype=float)
     if t.size < 3:
         raise InputError("at least 3 samples are needed to compute derivatives")
-    rates = np.gradient(q, t, axis=0, edge_order=2) if qd is None else np.asarray(qd, float)
-    acc = np.gradient(rates, t, axis=0, edge_order=2)
+    # time steps near the smallest doubles overflow the difference quotients: that is
+    # handled below (refused by name), so numpy's warning is not shown
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        rates = np.gradient(q, t, axis=0, edge_order=2) if qd is None else np.asarray(qd, float)
+        acc = np.gradient(rates, t, axis=0, edge_order=2)
+    for name, value, bound in (("q'", rates, RATE_BOUND), ("q''", acc, ACCELERATION_BOUND)):
+        bad = np.flatnonzero(~np.all(np.abs(value) <= bound, axis=1))
+        if bad.size:
+            k = int(bad[0])
+            raise InputError(
+                f"the {name} computed from the samples is beyond {bound:g} (or not finite) at "
+                f"sample {k + 1} (t = {t[k]:g}): are the time steps too small?"
+            )
     return rates, acc
 
 
