@@ -330,7 +330,8 @@ def test_the_mutations_cover_every_kind() -> None:
     labels = [label for label, _ in cases(CASES)]
     assert sum(label.endswith("-doc") for label in labels) > 0.5 * len(labels)
     assert sum(label.endswith("-text") for label in labels) > 0.15 * len(labels)
-    assert len({content for _, content in cases(CASES)}) > 0.8 * CASES  # mostly distinct (a few mutations are no-ops)
+    # mostly distinct (a few mutations are no-ops)
+    assert len({content for _, content in cases(CASES)}) > 0.8 * CASES
 
 
 @pytest.mark.parametrize("index", [3, 17, 41, 77, 101] if not FULL else range(0, 1200, 40))

@@ -335,10 +335,8 @@ def _many_cables(m: int, duplicate: tuple[int, int] | None = None) -> str:
     for k in range(m):
         src = k if duplicate is None or k != duplicate[1] else duplicate[0]
         angle = 0.001 * src
-        lines.append(
-            f"[[cables]]\nanchor = [{2 * math.cos(angle)!r}, {2 * math.sin(angle)!r}, {1e-4 * src!r}]\n"
-            "attachment = [0.1, 0.0, 0.0]\n"
-        )
+        anchor = [2 * math.cos(angle), 2 * math.sin(angle), 1e-4 * src]
+        lines.append(f"[[cables]]\nanchor = {anchor!r}\nattachment = [0.1, 0.0, 0.0]\n")
     return "".join(lines)
 
 
