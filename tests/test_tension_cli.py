@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from cdpr_sym.cli import main
+from cdpr_sym.errors import InputError
 from cdpr_sym.robot import load_robot
 from cdpr_sym.tension import TensionSolver
 from cdpr_sym.tension.trajectory import derivatives, read_csv, solve_trajectory
@@ -291,6 +292,17 @@ MALFORMED = [
     (HEADER + "\n0,0,0,1,0,0,0\n\n0,0,0,1,0,0,0\n", "line 4: t = 0 is not greater"),
     (HEADER + "\n", "no samples after the header"),
     (HEADER + "\n0,0,0,1,0,0,0\n1,0,0,1,0,0,0\n", "at least 3 are needed"),
+    # issue 11: csv errors named neither file nor line; values are bounded
+    (HEADER + '\n0,0,0,1,0,0,0\n0.1,0,0,1,0,0,"' + "9" * 140000 + '"\n', "line 3: not valid CSV"),
+    (
+        HEADER + "\n0,0,0,1,0,0,0\n0.1,0,0,1,0,0,0\n0.2,0,0,1,0,0,0\n0.3,0,0,1e300,0,0,0\n",
+        "line 5: column z: expected a magnitude at most 1e+06",
+    ),
+    ("t,x,y,z,theta,phi,psi,spe\u200bed\n", "line 1: unknown column 'spe\\u200bed'"),
+    (
+        HEADER + "\n0,0,0,1,0,0,0\n1e-300,0,0,1.5,0,0,0\n2e-300,0,0,1,0,0,0\n",
+        "the q' computed from the samples is beyond 1e+06 (or not finite) at sample 1",
+    ),
 ]
 
 
@@ -327,3 +339,26 @@ def test_home_pose_is_default_for_every_robot(capsys: pytest.CaptureFixture) -> 
         doc = json.loads(out)
         assert doc["q"] == load_robot(name).home.tolist()
         assert status == (0 if doc["status"] == "optimal" else 3)
+
+
+def test_utf8_bom_is_accepted(capsys: pytest.CaptureFixture, tmp_path: Path) -> None:
+    """A CSV saved by a spreadsheet starts with a UTF-8 byte-order mark: it was read as part
+    of the first column's name (unknown column '\\ufefft')."""
+    rows = "".join(f"{0.1 * k:g},{0.01 * k:g},0,1,0,0,0\n" for k in range(5))
+    plain, bom = tmp_path / "plain.csv", tmp_path / "bom.csv"
+    plain.write_text(HEADER + "\n" + rows, encoding="utf-8")
+    bom.write_text(HEADER + "\n" + rows, encoding="utf-8-sig")
+    assert bom.read_bytes()[:3] == b"\xef\xbb\xbf"
+    a, b = read_csv(plain), read_csv(bom)
+    np.testing.assert_array_equal(a.t, b.t)
+    np.testing.assert_array_equal(a.q, b.q)
+    np.testing.assert_array_equal(b.q[:, 0], [0.0, 0.01, 0.02, 0.03, 0.04])
+    out = tmp_path / "out.csv"
+    status, _, err = run(capsys, "tension", "ipanema1", "--trajectory", str(bom), "--out", str(out))
+    assert status == 0, err
+    assert out.read_text().startswith("t,status,f1,")
+
+
+def test_trajectory_device_is_refused(capsys: pytest.CaptureFixture, tmp_path: Path) -> None:
+    with pytest.raises(InputError, match="not a regular file"):
+        read_csv("/dev/null")
