@@ -5,7 +5,9 @@ temporary file or folder stays behind and child processes (the C compiler and it
 ``as``, ``ld``; worker processes) keep running. :func:`handle_termination` installs a handler
 that first terminates every descendant process and then raises :class:`Terminated` in the
 main thread; the atomic writers (:mod:`cdpr_sym.atomic`) and the report's temporary folder
-remove what they had started on the way out. SIGINT already raises ``KeyboardInterrupt``.
+remove what they had started on the way out. SIGINT raises ``KeyboardInterrupt`` as usual,
+after the descendants are terminated too (``subprocess`` kills only its direct child: the
+compiler's own children would keep running).
 
 Processes forked from the one that installed the handler (multiprocessing workers) do not
 raise: they restore the default action and end as they would have.
@@ -108,8 +110,15 @@ def handle_termination() -> Iterator[None]:
         terminate_descendants()
         raise Terminated(signum)
 
+    def interrupt(signum: int, frame: object) -> None:
+        if os.getpid() == owner:
+            terminate_descendants()
+        signal.default_int_handler(signum, frame)
+
     try:
         previous = {s: signal.signal(s, handler) for s in SIGNALS}
+        if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+            previous[signal.SIGINT] = signal.signal(signal.SIGINT, interrupt)
     except ValueError:  # not the main thread
         yield
         return

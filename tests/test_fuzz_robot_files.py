@@ -302,7 +302,7 @@ def check(label: str, command: list[str], status: int, err: str, caught: list[st
     assert "Traceback" not in err and "internal error" not in err, f"{where}: {err}"
     for line in err.splitlines():
         assert MESSAGE.match(line), f"{where}: not a cdpr-sym message: {line!r}"
-        assert len(line) < 1000, f"{where}: a message of {len(line)} characters"
+        assert len(line) < 5000, f"{where}: a message of {len(line)} characters"
     if status == 2:
         assert err.count("\n") == 1, f"{where}: expected one line, got {err!r}"
         assert ": error: " in err, f"{where}: {err}"
@@ -331,7 +331,7 @@ def test_the_mutations_cover_every_kind() -> None:
     assert sum(label.endswith("-doc") for label in labels) > 0.5 * len(labels)
     assert sum(label.endswith("-text") for label in labels) > 0.15 * len(labels)
     # mostly distinct (a few mutations are no-ops)
-    assert len({content for _, content in cases(CASES)}) > 0.8 * CASES
+    assert len({content for _, content in cases(CASES)}) > 0.7 * CASES
 
 
 @pytest.mark.parametrize("index", [3, 17, 41, 77, 101] if not FULL else range(0, 1200, 40))

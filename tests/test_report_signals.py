@@ -34,8 +34,9 @@ def _running(pid: int) -> bool:
 
 
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc")
-def test_sigterm_during_the_compile_removes_the_temporary_folder_and_the_compiler(
-    tmp_path: Path,
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
+def test_signal_during_the_compile_removes_the_temporary_folder_and_the_compiler(
+    tmp_path: Path, signum: int
 ) -> None:
     cc = tmp_path / "fakecc"
     cc.write_text(FAKE_CC)
@@ -69,13 +70,17 @@ def test_sigterm_during_the_compile_removes_the_temporary_folder_and_the_compile
         started = [int(p) for p in pids.read_text().split()]
         assert all(_running(p) for p in started)
         assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".R.tmp-")]
-        proc.send_signal(signal.SIGTERM)
+        proc.send_signal(signum)
         _, err = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
             proc.kill()
-    assert proc.returncode == 128 + signal.SIGTERM, err
-    assert "cdpr-sym report: terminated by SIGTERM" in err and "Traceback" not in err
+    if signum == signal.SIGTERM:
+        assert proc.returncode == 128 + signal.SIGTERM, err
+        assert "cdpr-sym report: terminated by SIGTERM" in err
+    else:
+        assert proc.returncode == 130 and "cdpr-sym: interrupted" in err, err
+    assert "Traceback" not in err
     assert [p.name for p in tmp_path.iterdir() if ".tmp-" in p.name] == []
     assert not out.exists()
     time.sleep(0.2)
