@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from cdpr_sym.errors import InputError
+from cdpr_sym.messages import deep_line, digits, join_key, quote_key, short, type_name
 
 DEFAULT_ROBOT = "ipanema1"
 NAME_PATTERN = re.compile(r"[a-z][a-z0-9_]*\Z")
@@ -44,7 +45,6 @@ BOUNDS = {
     "force": (1e100, "N"),
     "winch": (1e9, "(SI)"),
 }
-_BARE_KEY = re.compile(r"[A-Za-z0-9_-]+\Z")
 
 _TOP_KEYS = {"name", "description", "gravity", "platform", "limits", "winch", "cables"}
 _PLATFORM_KEYS = {"mass", "com", "inertia", "home"}
@@ -281,11 +281,11 @@ def parse_robot(text: str, source: str = "<string>") -> RobotSpec:
         raise InputError(f"{source}: not valid TOML: {exc}") from None
     except RecursionError:
         raise InputError(
-            f"{source}: line {_deep_line(text)}: arrays or inline tables nested too deeply for "
+            f"{source}: line {deep_line(text)}: arrays or inline tables nested too deeply for "
             "the TOML reader (a robot file nests them at most 2 levels deep)"
         ) from None
     except ValueError as exc:  # an integer literal beyond Python's digit limit
-        raise InputError(f"{source}: not valid TOML: {_short(str(exc))}") from None
+        raise InputError(f"{source}: not valid TOML: {short(str(exc))}") from None
     return _Validator(source).robot(doc)
 
 
@@ -302,26 +302,26 @@ class _Validator:
 
     def table(self, value: Any, path: str, allowed: set[str], required: set[str]) -> dict:
         if not isinstance(value, dict):
-            raise self.fail(path, f"expected a table, got {_type_name(value)}")
+            raise self.fail(path, f"expected a table, got {type_name(value)}")
         for key in value:
             if key not in allowed:
                 raise self.fail(
-                    _join(path, quote_key(key)),
+                    join_key(path, quote_key(key)),
                     f"unknown key (expected one of: {', '.join(sorted(allowed))})",
                 )
         for key in sorted(required):
             if key not in value:
-                raise self.fail(_join(path, key), "missing required key")
+                raise self.fail(join_key(path, key), "missing required key")
         return value
 
     def number(self, value: Any, path: str, kind: str | None = None) -> float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.fail(path, f"expected a number, got {_type_name(value)}")
+            raise self.fail(path, f"expected a number, got {type_name(value)}")
         if isinstance(value, int) and abs(value) > sys.float_info.max:
             raise self.fail(
                 path,
                 f"expected a number within +-{sys.float_info.max:.4g} (a double), got an "
-                f"integer of about {_digits(value)} digits",
+                f"integer of about {digits(value)} digits",
             )
         if not math.isfinite(value):
             raise self.fail(path, f"expected a finite number, got {value}")
@@ -339,7 +339,7 @@ class _Validator:
         self, value: Any, path: str, n: int, kinds: str | tuple[str, ...] | None = None
     ) -> np.ndarray:
         if not isinstance(value, list):
-            raise self.fail(path, f"expected {n} numbers, got {_type_name(value)}")
+            raise self.fail(path, f"expected {n} numbers, got {type_name(value)}")
         if len(value) != n:
             raise self.fail(path, f"expected {n} numbers, got {len(value)}")
         kinds = (kinds,) * n if kinds is None or isinstance(kinds, str) else kinds
@@ -347,7 +347,7 @@ class _Validator:
 
     def matrix3(self, value: Any, path: str, kind: str | None = None) -> np.ndarray:
         if not isinstance(value, list) or len(value) != 3:
-            got = len(value) if isinstance(value, list) else _type_name(value)
+            got = len(value) if isinstance(value, list) else type_name(value)
             raise self.fail(path, f"expected a 3x3 matrix (3 rows of 3 numbers), got {got} rows")
         return np.array([self.vector(row, f"{path}[{i}]", 3, kind) for i, row in enumerate(value)])
 
@@ -357,7 +357,7 @@ class _Validator:
         self.table(doc, "", _TOP_KEYS, {"name", "platform", "limits", "cables"})
         name = doc["name"]
         if not isinstance(name, str):
-            raise self.fail("name", f"expected a string, got {_type_name(name)}")
+            raise self.fail("name", f"expected a string, got {type_name(name)}")
         if len(name) > MAX_NAME_LENGTH:
             raise self.fail(
                 "name",
@@ -372,7 +372,7 @@ class _Validator:
             )
         description = doc.get("description", "")
         if not isinstance(description, str):
-            raise self.fail("description", f"expected a string, got {_type_name(description)}")
+            raise self.fail("description", f"expected a string, got {type_name(description)}")
         gravity = (
             self.vector(doc["gravity"], "gravity", 3, "gravity")
             if "gravity" in doc
@@ -416,7 +416,7 @@ class _Validator:
 
         cables = doc["cables"]
         if not isinstance(cables, list):
-            raise self.fail("cables", f"expected an array of tables, got {_type_name(cables)}")
+            raise self.fail("cables", f"expected an array of tables, got {type_name(cables)}")
         if len(cables) < 6:
             raise self.fail(
                 "cables", f"expected at least 6 cables for a 6-DOF platform, got {len(cables)}"
@@ -488,78 +488,3 @@ class _Validator:
                 f"principal moments {_vec(eig)} violate the triangle inequality "
                 f"I1 + I2 >= I3 (no rigid body has them)",
             )
-
-
-def _join(path: str, key: str) -> str:
-    return f"{path}.{key}" if path else key
-
-
-def quote_key(key: str) -> str:
-    """A key as it can be read in a message: bare keys as they are, any other key in double
-    quotes with blanks and invisible characters escaped (``"home\\u200b"``, ``"mass "``)."""
-    if _BARE_KEY.match(key):
-        return key
-    out = []
-    for ch in key:
-        if ch in '"\\':
-            out.append("\\" + ch)
-        elif ch == " " or (ch.isprintable() and not ch.isspace()):
-            out.append(ch)
-        elif ch in "\t\n\r":
-            out.append({"\t": "\\t", "\n": "\\n", "\r": "\\r"}[ch])
-        else:
-            code = ord(ch)
-            out.append(f"\\u{code:04x}" if code <= 0xFFFF else f"\\U{code:08x}")
-    return '"' + _short("".join(out), 80) + '"'
-
-
-def _deep_line(text: str, depth: int = 64) -> int | str:
-    """The line where brackets and braces (outside strings and comments) first nest more than
-    ``depth`` levels, for the message of a file too deeply nested to parse."""
-    level, line, quote, comment = 0, 1, "", False
-    for ch in text:
-        if ch == "\n":
-            line, comment = line + 1, False
-            quote = "" if quote in ("'", '"') else quote
-        elif comment:
-            continue
-        elif quote:
-            quote = "" if ch == quote else quote
-        elif ch in "'\"":
-            quote = ch
-        elif ch == "#":
-            comment = True
-        elif ch in "[{":
-            level += 1
-            if level > depth:
-                return line
-        elif ch in "]}":
-            level = max(level - 1, 0)
-    return "?"
-
-
-def _digits(value: int) -> int:
-    """Decimal digits of a (possibly huge) integer, without converting it to a string."""
-    return int(abs(value).bit_length() * math.log10(2)) + 1
-
-
-def _short(text: str, limit: int = 200) -> str:
-    """``text`` cut to ``limit`` characters (a message stays one readable line)."""
-    text = " ".join(text.split()) if "\n" in text else text
-    return text if len(text) <= limit else text[: limit - 3] + "..."
-
-
-def _type_name(value: Any) -> str:
-    if isinstance(value, bool):
-        return "a boolean"
-    if isinstance(value, str):
-        return f"a string ({_short(repr(value), 60)})"
-    if isinstance(value, dict):
-        return "a table"
-    if isinstance(value, list):
-        return f"an array of {len(value)}"
-    if isinstance(value, int) and abs(value) > 10**20:
-        return f"an integer of about {_digits(value)} digits"
-    if isinstance(value, (int, float)):
-        return f"a number ({value})"
-    return type(value).__name__
