@@ -311,6 +311,7 @@ def check(label: str, command: list[str], status: int, err: str, caught: list[st
 def test_mutated_robot_files_in_process(tmp_path: Path) -> None:
     counts = {0: 0, 2: 0, 3: 0}
     runs = 0
+    refused = False
     for label, content in cases(CASES):
         path = tmp_path / "robot.toml"
         path.write_bytes(content)
@@ -320,8 +321,10 @@ def test_mutated_robot_files_in_process(tmp_path: Path) -> None:
             check(label, command, status, err, caught)
             counts[status] = counts.get(status, 0) + 1
             runs += 1
-            if command[0] == "show" and status == 2:
-                break  # the robot is refused: eval and tension refuse it the same way
+            if command[0] == "show":
+                refused = status == 2
+            elif refused:  # every command validates the robot file the same way
+                assert status == 2, f"{label}: show refused the file, {command[0]} did not"
     print(f"fuzz: {CASES} files, {runs} runs, exit statuses {counts}")
     assert counts[0] > 0 and counts[2] > 0  # the sample holds valid and refused robots
 
