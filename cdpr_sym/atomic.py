@@ -106,6 +106,8 @@ def check_output(path: str | Path, force: bool, what: str = "output") -> Path:
         raise InputError(f"{what}: expected a file name, got an empty string")
     if path.is_dir():
         raise InputError(f"{what} {path}: is a folder, expected a file name")
+    if path.exists() and not path.is_file():
+        raise InputError(f"{what} {path}: not a regular file (a device, pipe or socket)")
     if path.exists() and not force:
         raise InputError(f"{what} {path}: exists (use --force to replace it)")
     parent = path.parent
@@ -150,6 +152,10 @@ def atomic_path(path: str | Path, what: str = "output") -> Iterator[Path]:
         target is unchanged.
     """
     path = Path(path)
+    if path.is_symlink():  # replace the file the link points to, keep the link
+        path = Path(os.path.realpath(path))
+    if path.exists() and not path.is_file():
+        raise InputError(f"{what} {path}: not a regular file (a device, pipe or socket)")
     remove_stale_temps(path)
     tmp = temp_name(path)
     try:

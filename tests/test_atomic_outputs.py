@@ -59,6 +59,19 @@ def test_check_output_is_the_one_rule(tmp_path: Path) -> None:
         check_output(tmp_path, True, "--out")
     with pytest.raises(InputError, match="does not exist"):
         check_output(tmp_path / "missing" / "x.csv", False, "--out")
+    with pytest.raises(InputError, match="/dev/null: not a regular file"):
+        check_output("/dev/null", True, "--out")  # --force must not replace a device
+
+
+def test_a_symlinked_output_replaces_its_target_and_keeps_the_link(tmp_path: Path) -> None:
+    real = tmp_path / "real.csv"
+    real.write_text("old")
+    link = tmp_path / "link.csv"
+    link.symlink_to(real)
+    with atomic_path(link) as tmp:
+        assert tmp.parent == tmp_path and tmp.name.startswith(".real.csv.tmp-")
+        tmp.write_text("new")
+    assert link.is_symlink() and real.read_text() == "new" and temps(tmp_path) == []
 
 
 def test_stale_temps_of_dead_processes_are_removed(tmp_path: Path) -> None:
