@@ -92,6 +92,23 @@ def test_stale_temps_of_dead_processes_are_removed(tmp_path: Path) -> None:
     assert mine.exists() and other.exists()
 
 
+def test_a_report_folder_left_by_sigkill_is_removed_by_the_next_one(tmp_path: Path) -> None:
+    from cdpr_sym.atomic import temp_folder
+
+    dead = subprocess.run(
+        [sys.executable, "-c", "import os; print(os.getpid())"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    stale = tmp_path / f".R.tmp-{int(dead.stdout)}-0123abcd"
+    (stale / "sub").mkdir(parents=True)
+    (stale / "sub" / "index.md").write_text("half a report")
+    fresh = temp_folder(tmp_path / "R")
+    assert fresh.is_dir() and fresh.name.startswith(f".R.tmp-{os.getpid()}-")
+    assert not stale.exists()
+
+
 def test_staged_folder_moves_each_file_whole(tmp_path: Path) -> None:
     out = tmp_path / "sim"
     out.mkdir()
