@@ -11,7 +11,9 @@ import dataclasses
 import hashlib
 import json
 import math
+import os
 import re
+import sys
 import tomllib
 from importlib import resources
 from pathlib import Path
@@ -19,19 +21,38 @@ from typing import Any
 
 import numpy as np
 
+from cdpr_sym.cable_models import CABLE_MODEL_KEYS, CableModels, cable_models
 from cdpr_sym.errors import InputError
+from cdpr_sym.messages import deep_line, digits, join_key, quote_key, short, type_name
 
 DEFAULT_ROBOT = "ipanema1"
 NAME_PATTERN = re.compile(r"[a-z][a-z0-9_]*\Z")
+#: Longest robot name: it prefixes every generated C symbol (``<name>_tension_sparsity_out``,
+#: ...) and file (``lib<name>.so``, cache and temporary folders), which must stay well within
+#: the 255-byte file-name limit of common file systems and the identifier limits of C tools.
+MAX_NAME_LENGTH = 64
+#: Largest robot file read [bytes]; a robot of 100,000 cables takes about 10 MB.
+MAX_FILE_BYTES = 32 * 1024 * 1024
+#: Largest magnitude of each kind of number in a robot file: generous physical ranges (a
+#: platform of a million tonnes, cables of a thousand kilometres) that keep every quantity the
+#: model computes from them (M ~ mass x length^2, wrenches, their products) far from overflow;
+#: tension limits beyond 1e100 N would overflow sums of squares of tensions.
+BOUNDS = {
+    "length": (1e6, "m"),
+    "angle": (1e3, "rad"),
+    "mass": (1e12, "kg"),
+    "inertia": (1e15, "kg m^2"),
+    "gravity": (1e4, "m/s^2"),
+    "force": (1e100, "N"),
+    "winch": (1e9, "(SI)"),
+}
 
 _TOP_KEYS = {"name", "description", "gravity", "platform", "limits", "winch", "cables", "cable"}
 _PLATFORM_KEYS = {"mass", "com", "inertia", "home"}
 _LIMIT_KEYS = {"fmin", "fmax"}
 _WINCH_KEYS = {"inertia", "damping", "radius"}
 #: Cable-model keys of the optional [cable] table and of each [[cables]] table (issue 15).
-_CABLE_MODEL_KEYS = {"model", "EA", "mass_per_length", "diameter"}
-_CABLE_KEYS = {"anchor", "attachment", "fmin", "fmax"} | _CABLE_MODEL_KEYS
-CABLE_MODELS = ("ideal", "elastic", "catenary")
+_CABLE_KEYS = {"anchor", "attachment", "fmin", "fmax"} | CABLE_MODEL_KEYS
 
 
 @dataclasses.dataclass(frozen=True)
@@ -213,11 +234,46 @@ def load_robot(ref: str | Path) -> RobotSpec:
         )
     if path.is_dir():
         raise InputError(f"{path}: is a folder, expected a robot TOML file")
+    return parse_robot(read_robot_text(path), source=str(path))
+
+
+def read_robot_text(path: Path, limit: int = MAX_FILE_BYTES) -> str:
+    """The UTF-8 text of a robot file: a regular file of at most ``limit`` bytes.
+
+    Devices, pipes and sockets (``/dev/zero``, ``/dev/stdin``) are refused before anything is
+    read, and at most ``limit + 1`` bytes are ever read, so that no input can exhaust memory.
+
+    Raises
+    ------
+    InputError
+        Not a regular file, larger than ``limit``, unreadable or not UTF-8.
+    """
+    import stat
+
     try:
-        content = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: cannot read the robot file: {exc}") from None
-    return parse_robot(content, source=str(path))
+        # O_NONBLOCK: opening a FIFO must not wait for a writer; refused just below anyway
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read the robot file: {exc.strerror or exc}") from None
+    with os.fdopen(fd, "rb") as handle:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            raise InputError(
+                f"{path}: not a regular file (a device, pipe or socket); expected a robot TOML file"
+            )
+        try:
+            data = handle.read(limit + 1)
+        except OSError as exc:
+            raise InputError(f"{path}: cannot read the robot file: {exc.strerror or exc}") from None
+    if len(data) > limit:
+        raise InputError(
+            f"{path}: larger than the {limit // (1024 * 1024)} MiB limit of a robot file"
+        )
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(
+            f"{path}: not UTF-8 text (byte {exc.start}: {data[exc.start : exc.start + 1]!r})"
+        ) from None
 
 
 def parse_robot(text: str, source: str = "<string>") -> RobotSpec:
@@ -234,6 +290,13 @@ def parse_robot(text: str, source: str = "<string>") -> RobotSpec:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{source}: not valid TOML: {exc}") from None
+    except RecursionError:
+        raise InputError(
+            f"{source}: line {deep_line(text)}: arrays or inline tables nested too deeply for "
+            "the TOML reader (a robot file nests them at most 2 levels deep)"
+        ) from None
+    except ValueError as exc:  # an integer literal beyond Python's digit limit
+        raise InputError(f"{source}: not valid TOML: {short(str(exc))}") from None
     return _Validator(source).robot(doc)
 
 
@@ -250,37 +313,54 @@ class _Validator:
 
     def table(self, value: Any, path: str, allowed: set[str], required: set[str]) -> dict:
         if not isinstance(value, dict):
-            raise self.fail(path, f"expected a table, got {_type_name(value)}")
+            raise self.fail(path, f"expected a table, got {type_name(value)}")
         for key in value:
             if key not in allowed:
                 raise self.fail(
-                    _join(path, key),
+                    join_key(path, quote_key(key)),
                     f"unknown key (expected one of: {', '.join(sorted(allowed))})",
                 )
         for key in sorted(required):
             if key not in value:
-                raise self.fail(_join(path, key), "missing required key")
+                raise self.fail(join_key(path, key), "missing required key")
         return value
 
-    def number(self, value: Any, path: str) -> float:
+    def number(self, value: Any, path: str, kind: str | None = None) -> float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.fail(path, f"expected a number, got {_type_name(value)}")
+            raise self.fail(path, f"expected a number, got {type_name(value)}")
+        if isinstance(value, int) and abs(value) > sys.float_info.max:
+            raise self.fail(
+                path,
+                f"expected a number within +-{sys.float_info.max:.4g} (a double), got an "
+                f"integer of about {digits(value)} digits",
+            )
         if not math.isfinite(value):
             raise self.fail(path, f"expected a finite number, got {value}")
+        if kind is not None:
+            bound, unit = BOUNDS[kind]
+            if abs(value) > bound:
+                raise self.fail(
+                    path,
+                    f"expected a {kind} of magnitude at most {bound:g} {unit} (a larger one "
+                    f"is not a physical robot), got {float(value):g}",
+                )
         return float(value)
 
-    def vector(self, value: Any, path: str, n: int) -> np.ndarray:
+    def vector(
+        self, value: Any, path: str, n: int, kinds: str | tuple[str, ...] | None = None
+    ) -> np.ndarray:
         if not isinstance(value, list):
-            raise self.fail(path, f"expected {n} numbers, got {_type_name(value)}")
+            raise self.fail(path, f"expected {n} numbers, got {type_name(value)}")
         if len(value) != n:
             raise self.fail(path, f"expected {n} numbers, got {len(value)}")
-        return np.array([self.number(v, f"{path}[{i}]") for i, v in enumerate(value)])
+        kinds = (kinds,) * n if kinds is None or isinstance(kinds, str) else kinds
+        return np.array([self.number(v, f"{path}[{i}]", kinds[i]) for i, v in enumerate(value)])
 
-    def matrix3(self, value: Any, path: str) -> np.ndarray:
+    def matrix3(self, value: Any, path: str, kind: str | None = None) -> np.ndarray:
         if not isinstance(value, list) or len(value) != 3:
-            got = len(value) if isinstance(value, list) else _type_name(value)
+            got = len(value) if isinstance(value, list) else type_name(value)
             raise self.fail(path, f"expected a 3x3 matrix (3 rows of 3 numbers), got {got} rows")
-        return np.array([self.vector(row, f"{path}[{i}]", 3) for i, row in enumerate(value)])
+        return np.array([self.vector(row, f"{path}[{i}]", 3, kind) for i, row in enumerate(value)])
 
     # -- the document ----------------------------------------------------------------------
 
@@ -288,7 +368,13 @@ class _Validator:
         self.table(doc, "", _TOP_KEYS, {"name", "platform", "limits", "cables"})
         name = doc["name"]
         if not isinstance(name, str):
-            raise self.fail("name", f"expected a string, got {_type_name(name)}")
+            raise self.fail("name", f"expected a string, got {type_name(name)}")
+        if len(name) > MAX_NAME_LENGTH:
+            raise self.fail(
+                "name",
+                f"expected at most {MAX_NAME_LENGTH} characters (the name prefixes every "
+                f"generated C symbol and file, e.g. lib<name>.so), got {len(name)}",
+            )
         if not NAME_PATTERN.match(name):
             raise self.fail(
                 "name",
@@ -297,38 +383,40 @@ class _Validator:
             )
         description = doc.get("description", "")
         if not isinstance(description, str):
-            raise self.fail("description", f"expected a string, got {_type_name(description)}")
+            raise self.fail("description", f"expected a string, got {type_name(description)}")
         gravity = (
-            self.vector(doc["gravity"], "gravity", 3)
+            self.vector(doc["gravity"], "gravity", 3, "gravity")
             if "gravity" in doc
             else np.array([0.0, 0.0, -9.81])
         )
 
         plat = self.table(doc["platform"], "platform", _PLATFORM_KEYS, {"mass", "inertia"})
-        mass = self.number(plat["mass"], "platform.mass")
+        mass = self.number(plat["mass"], "platform.mass", "mass")
         if mass <= 0:
             raise self.fail("platform.mass", f"expected a mass > 0, got {mass:g}")
-        com = self.vector(plat["com"], "platform.com", 3) if "com" in plat else np.zeros(3)
-        inertia = self.matrix3(plat["inertia"], "platform.inertia")
+        com = (
+            self.vector(plat["com"], "platform.com", 3, "length") if "com" in plat else np.zeros(3)
+        )
+        inertia = self.matrix3(plat["inertia"], "platform.inertia", "inertia")
         self.check_inertia(inertia)
         home = (
-            self.vector(plat["home"], "platform.home", 6)
+            self.vector(plat["home"], "platform.home", 6, ("length",) * 3 + ("angle",) * 3)
             if "home" in plat
             else np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
         )
 
         lim = self.table(doc["limits"], "limits", _LIMIT_KEYS, _LIMIT_KEYS)
-        fmin = self.number(lim["fmin"], "limits.fmin")
-        fmax = self.number(lim["fmax"], "limits.fmax")
+        fmin = self.number(lim["fmin"], "limits.fmin", "force")
+        fmax = self.number(lim["fmax"], "limits.fmax", "force")
         self.check_limits(fmin, fmax, "limits")
 
         winch = None
         if "winch" in doc:
             w = self.table(doc["winch"], "winch", _WINCH_KEYS, _WINCH_KEYS)
             winch = Winch(
-                inertia=self.number(w["inertia"], "winch.inertia"),
-                damping=self.number(w["damping"], "winch.damping"),
-                radius=self.number(w["radius"], "winch.radius"),
+                inertia=self.number(w["inertia"], "winch.inertia", "winch"),
+                damping=self.number(w["damping"], "winch.damping", "winch"),
+                radius=self.number(w["radius"], "winch.radius", "winch"),
             )
             if winch.inertia < 0:
                 raise self.fail("winch.inertia", f"expected >= 0, got {winch.inertia:g}")
@@ -339,7 +427,7 @@ class _Validator:
 
         cables = doc["cables"]
         if not isinstance(cables, list):
-            raise self.fail("cables", f"expected an array of tables, got {_type_name(cables)}")
+            raise self.fail("cables", f"expected an array of tables, got {type_name(cables)}")
         if len(cables) < 6:
             raise self.fail(
                 "cables", f"expected at least 6 cables for a 6-DOF platform, got {len(cables)}"
@@ -348,22 +436,14 @@ class _Validator:
         for i, cable in enumerate(cables, start=1):
             path = f"cables[{i}]"
             self.table(cable, path, _CABLE_KEYS, {"anchor", "attachment"})
-            anchors.append(self.vector(cable["anchor"], f"{path}.anchor", 3))
-            attachments.append(self.vector(cable["attachment"], f"{path}.attachment", 3))
-            lo = self.number(cable["fmin"], f"{path}.fmin") if "fmin" in cable else fmin
-            hi = self.number(cable["fmax"], f"{path}.fmax") if "fmax" in cable else fmax
+            anchors.append(self.vector(cable["anchor"], f"{path}.anchor", 3, "length"))
+            attachments.append(self.vector(cable["attachment"], f"{path}.attachment", 3, "length"))
+            lo = self.number(cable["fmin"], f"{path}.fmin", "force") if "fmin" in cable else fmin
+            hi = self.number(cable["fmax"], f"{path}.fmax", "force") if "fmax" in cable else fmax
             self.check_limits(lo, hi, path)
             fmins.append(lo)
             fmaxs.append(hi)
-        for i in range(len(cables)):
-            for j in range(i):
-                if np.array_equal(anchors[i], anchors[j]) and np.array_equal(
-                    attachments[i], attachments[j]
-                ):
-                    raise self.fail(
-                        f"cables[{i + 1}]",
-                        f"same anchor and attachment as cables[{j + 1}] (a duplicated cable)",
-                    )
+        self.check_duplicates(anchors, attachments)
         return RobotSpec(
             name=name,
             description=description,
@@ -378,8 +458,21 @@ class _Validator:
             fmax=np.array(fmaxs),
             winch=winch,
             source=self.source,
-            cable_models=_cable_models(self, doc),
+            cable_models=cable_models(self, doc),
         )
+
+    def check_duplicates(self, anchors: list[np.ndarray], attachments: list[np.ndarray]) -> None:
+        """Refuse two cables with the same anchor and attachment: one pass over a hash table
+        of the six coordinates, O(m) (0.0 and -0.0 are the same coordinate)."""
+        first: dict[tuple[float, ...], int] = {}
+        for i, (a, b) in enumerate(zip(anchors, attachments, strict=True), start=1):
+            key = (*(a + 0.0).tolist(), *(b + 0.0).tolist())
+            j = first.setdefault(key, i)
+            if j != i:
+                raise self.fail(
+                    f"cables[{i}]",
+                    f"same anchor and attachment as cables[{j}] (a duplicated cable)",
+                )
 
     def check_limits(self, fmin: float, fmax: float, path: str) -> None:
         if fmin < 0:
@@ -389,10 +482,13 @@ class _Validator:
 
     def check_inertia(self, inertia: np.ndarray) -> None:
         path = "platform.inertia"
-        scale = max(float(np.abs(inertia).max()), 1e-300)
-        if np.abs(inertia - inertia.T).max() > 1e-9 * scale:
+        scale = float(np.abs(inertia).max())
+        if scale == 0:
+            raise self.fail(path, "expected a positive definite matrix, got zeros")
+        unit = inertia / scale  # entries in [-1, 1]: no overflow below
+        if np.abs(unit - unit.T).max() > 1e-9:
             raise self.fail(path, "expected a symmetric matrix (I[i][j] == I[j][i])")
-        eig = np.linalg.eigvalsh(inertia)
+        eig = np.linalg.eigvalsh(unit) * scale
         if eig[0] <= 1e-12 * scale:
             raise self.fail(
                 path,
@@ -404,123 +500,3 @@ class _Validator:
                 f"principal moments {_vec(eig)} violate the triangle inequality "
                 f"I1 + I2 >= I3 (no rigid body has them)",
             )
-
-
-# ---------------------------------------------------------------------------------------------
-# Cable models (issue 15): the optional [cable] table and the per-cable overrides
-
-
-@dataclasses.dataclass(frozen=True, eq=False)
-class CableModels:
-    """Model and properties of every cable (the ``[cable]`` table, overridden per cable).
-
-    Attributes
-    ----------
-    model : tuple[str, ...]
-        Per cable ``"ideal"`` (rigid, massless, straight), ``"elastic"`` (straight axial
-        spring) or ``"catenary"`` (Irvine's elastic catenary); ``"ideal"`` when not given.
-    EA : numpy.ndarray
-        Axial stiffness E A [N] per cable, shape (m,); NaN where not given.
-    mass_per_length : numpy.ndarray
-        Linear mass of the unstretched cable [kg/m], shape (m,); NaN where not given.
-    diameter : numpy.ndarray
-        Cable diameter [m] (for interference checks), shape (m,); NaN where not given.
-    """
-
-    model: tuple[str, ...]
-    EA: np.ndarray
-    mass_per_length: np.ndarray
-    diameter: np.ndarray
-
-    def per_cable(self) -> list[dict[str, Any]]:
-        """The keys given for each cable, as in a ``[[cables]]`` table (NaN left out)."""
-        out = []
-        for i, model in enumerate(self.model):
-            entry: dict[str, Any] = {"model": model}
-            for key in ("EA", "mass_per_length", "diameter"):
-                value = float(getattr(self, key)[i])
-                if math.isfinite(value):
-                    entry[key] = value
-            out.append(entry)
-        return out
-
-    def describe(self) -> str:
-        """One line for :meth:`RobotSpec.summary`."""
-        parts = [f"model {'/'.join(sorted(set(self.model)))}"]
-        for key, unit in (("EA", "N"), ("mass_per_length", "kg/m"), ("diameter", "m")):
-            values = getattr(self, key)
-            given = values[np.isfinite(values)]
-            if given.size:
-                text = f"{given[0]:g}" if np.ptp(given) == 0 else _vec(values)
-                parts.append(f"{key} {text} {unit}")
-        return ", ".join(parts)
-
-
-def _cable_models(check: _Validator, doc: dict) -> CableModels | None:
-    """Validate the ``[cable]`` table and the per-cable model keys (None when there are none).
-
-    Every model key must be given as a number > 0; an ``elastic`` cable needs ``EA`` and a
-    ``catenary`` cable ``EA`` and ``mass_per_length`` (from ``[cable]`` or its own table).
-    """
-    cables = doc["cables"]
-    if "cable" not in doc and not any(_CABLE_MODEL_KEYS & set(c) for c in cables):
-        return None
-    defaults = check.table(doc.get("cable", {}), "cable", _CABLE_MODEL_KEYS, set())
-    base = _cable_entry(check, defaults, "cable")
-    models, columns = [], {key: [] for key in ("EA", "mass_per_length", "diameter")}
-    for i, cable in enumerate(cables, start=1):
-        path = f"cables[{i}]"
-        entry = {**base, **_cable_entry(check, cable, path)}
-        model = entry.get("model", "ideal")
-        needs = {"elastic": ("EA",), "catenary": ("EA", "mass_per_length")}.get(model, ())
-        for key in needs:
-            if key not in entry:
-                raise check.fail(
-                    f"{path}.{key}",
-                    f'missing: model "{model}" needs {key} (in [cable] or in this cable\'s table)',
-                )
-        models.append(model)
-        for key, column in columns.items():
-            column.append(entry.get(key, math.nan))
-    return CableModels(model=tuple(models), **{key: np.array(col) for key, col in columns.items()})
-
-
-def _cable_entry(check: _Validator, table: dict, path: str) -> dict[str, Any]:
-    """The model keys of one table, checked: model one of CABLE_MODELS, numbers > 0."""
-    entry: dict[str, Any] = {}
-    if "model" in table:
-        model = table["model"]
-        if model not in CABLE_MODELS:
-            raise check.fail(
-                f"{path}.model",
-                f"expected one of {', '.join(repr(m) for m in CABLE_MODELS)}, "
-                f"got {_type_name(model)}",
-            )
-        entry["model"] = model
-    for key in ("EA", "mass_per_length", "diameter"):
-        if key in table:
-            value = table[key]
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise check.fail(f"{path}.{key}", f"expected a number > 0, got {_type_name(value)}")
-            if not math.isfinite(value) or value <= 0:
-                raise check.fail(f"{path}.{key}", f"expected a number > 0, got {value}")
-            entry[key] = float(value)
-    return entry
-
-
-def _join(path: str, key: str) -> str:
-    return f"{path}.{key}" if path else key
-
-
-def _type_name(value: Any) -> str:
-    if isinstance(value, bool):
-        return "a boolean"
-    if isinstance(value, str):
-        return f"a string ({value!r})"
-    if isinstance(value, dict):
-        return "a table"
-    if isinstance(value, list):
-        return f"an array of {len(value)}"
-    if isinstance(value, (int, float)):
-        return f"a number ({value})"
-    return type(value).__name__

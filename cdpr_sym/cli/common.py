@@ -27,12 +27,33 @@ def add_json_argument(parser: argparse.ArgumentParser) -> None:
     )
 
 
+#: Largest magnitude of each number of ``--q`` [m, rad], ``--qd`` [m/s, rad/s] and ``--qdd``
+#: [m/s^2, rad/s^2]: far beyond any robot, and small enough that nothing computed from them
+#: (lengths, M q'', C q', their squares) overflows.
+STATE_BOUNDS = {"--q": 1e6, "--qd": 1e6, "--qdd": 1e9}
+
+
+def bounded_float(bound: float):  # noqa: ANN201 - an argparse type
+    """argparse type: a finite float of magnitude at most ``bound``."""
+
+    def parse(text: str) -> float:
+        value = finite_float(text)
+        if abs(value) > bound:
+            raise argparse.ArgumentTypeError(
+                f"expected a number of magnitude at most {bound:g}, got {text!r}"
+            )
+        return value
+
+    return parse
+
+
 def pose_argument(parser: argparse.ArgumentParser, flag: str, help_text: str) -> None:
-    """Add a six-number pose-like option (``--q X Y Z TH PH PS``)."""
+    """Add a six-number pose-like option (``--q X Y Z TH PH PS``), each number bounded by
+    :data:`STATE_BOUNDS`."""
     parser.add_argument(
         flag,
         nargs=6,
-        type=finite_float,
+        type=bounded_float(STATE_BOUNDS.get(flag, 1e6)),
         metavar=("X", "Y", "Z", "TH", "PH", "PS"),
         default=None,
         help=help_text,
@@ -67,6 +88,48 @@ def positive_int(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
     return value
+
+
+def non_negative_int(text: str) -> int:
+    """argparse type: an integer >= 0 (a seed)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
+    return value
+
+
+def add_force_argument(parser: argparse.ArgumentParser) -> None:
+    """Add ``--force``: the one rule for outputs (an existing one is replaced only with it)."""
+    parser.add_argument("--force", action="store_true", help="replace existing output files")
+
+
+def plot_formats() -> dict[str, str]:
+    """The image formats matplotlib writes, by file suffix (``png``, ``pdf``, ``svg``, ...)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    return dict(FigureCanvasAgg.get_supported_filetypes())
+
+
+def check_plot_output(path: str, force: bool, flag: str = "--plot") -> None:
+    """Refuse a figure file whose suffix matplotlib cannot write (naming the ones it can) or
+    that exists without ``--force``; checked before any computation."""
+    from pathlib import Path
+
+    from cdpr_sym.atomic import check_output
+    from cdpr_sym.errors import InputError
+
+    suffix = Path(path).suffix.lower().lstrip(".")
+    formats = plot_formats()
+    if suffix not in formats:
+        got = f"'.{suffix}'" if suffix else "no suffix"
+        raise InputError(
+            f"{flag} {path}: unsupported image format ({got}); the suffix picks the format, "
+            f"one of: {', '.join('.' + f for f in sorted(formats))}"
+        )
+    check_output(path, force, flag)
 
 
 def to_jsonable(value: Any) -> Any:
