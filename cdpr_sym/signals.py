@@ -94,10 +94,15 @@ def _running(pid: int) -> bool:
 
 
 @contextlib.contextmanager
-def handle_termination() -> Iterator[None]:
+def handle_termination(children: bool = True) -> Iterator[None]:
     """Within the block, SIGTERM and SIGHUP terminate the descendant processes and raise
     :class:`Terminated`; the previous handlers are restored afterwards. Does nothing outside
-    the main thread (where Python cannot install signal handlers)."""
+    the main thread (where Python cannot install signal handlers).
+
+    ``children=False`` leaves the descendants alone (a command whose child processes are
+    managed by a library that shuts them down itself on the exception, such as a Dask
+    cluster: killing them first would only make them print tracebacks).
+    """
     owner = os.getpid()
 
     def handler(signum: int, frame: object) -> None:
@@ -107,11 +112,12 @@ def handle_termination() -> Iterator[None]:
             return
         for s in SIGNALS:  # a second signal while cleaning up must not interrupt the cleanup
             signal.signal(s, signal.SIG_IGN)
-        terminate_descendants()
+        if children:
+            terminate_descendants()
         raise Terminated(signum)
 
     def interrupt(signum: int, frame: object) -> None:
-        if os.getpid() == owner:
+        if os.getpid() == owner and children:
             terminate_descendants()
         signal.default_int_handler(signum, frame)
 

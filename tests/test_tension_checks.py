@@ -7,7 +7,6 @@ checks the answer against an independent computation (numpy residuals, scipy's H
 
 from __future__ import annotations
 
-import json
 import re
 from pathlib import Path
 
@@ -321,11 +320,16 @@ def test_c_solver_boundary_poses_are_decided() -> None:
 
 
 def test_non_finite_wrench_is_named(capsys: pytest.CaptureFixture) -> None:
-    code = main(["tension", "ipanema1", "--qd", "0", "0", "0", "1e200", "1e200", "0", "--json"])
-    out, err = capsys.readouterr()
-    assert code == 3
-    assert json.loads(out)["tensions"] is None
-    assert "w_c" in err and "not finite" in err and "rank" not in err
+    # rates of 1e200 rad/s overflow C q' to inf: the library names the wrench as not finite
+    solver = TensionSolver("ipanema1")
+    res = solver.solve(solver.spec.home, [0, 0, 0, 1e200, 1e200, 0], np.zeros(6))
+    assert res.status[0] != OPTIMAL
+    reason = res.reason(0)
+    assert "w_c" in reason and "not finite" in reason and "rank" not in reason
+    # the command line refuses such rates before computing (exit 2, the argument named)
+    with pytest.raises(SystemExit) as stop:
+        main(["tension", "ipanema1", "--qd", "0", "0", "0", "1e200", "1e200", "0"])
+    assert stop.value.code == 2 and "--qd" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize(

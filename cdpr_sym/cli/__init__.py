@@ -83,7 +83,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        with handle_termination():
+        with handle_termination(children=not getattr(args, "own_children", False)):
             return int(args.func(args) or 0)
     except CdprError as exc:
         print(f"cdpr-sym {args.command}: error: {exc}", file=sys.stderr)

@@ -42,7 +42,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--summarize", metavar="DIR", help="only redraw the summary of the results in DIR"
     )
     add_json_argument(p)
-    p.set_defaults(func=run)
+    # Dask closes its worker processes itself on SIGINT and SIGTERM (see cdpr_sym.signals)
+    p.set_defaults(func=run, own_children=True)
 
 
 def run(args: argparse.Namespace) -> int:
