@@ -162,3 +162,23 @@ def test_attempts_explain_a_no() -> None:
         "lyapunov",
     ]
     assert not any(a.endswith("verified") for a in sol.attempts)
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["--k1", "0", "--k2", "1e308", "--kappa", "1e-300", "--rho2", "3.14159"],
+        ["--k1", "1e308", "--k2", "1.5707963267948966", "--kappa", "1e300", "--rho2", "3.14159"],
+        ["--Q", "1e308", "0", "0", "1e308"],
+    ],
+)
+def test_overflowing_designs_are_a_clear_no_without_warnings(argv, capsys, recwarn) -> None:  # noqa: ANN001
+    """SDP data beyond double precision: the LMI and rho_min report it instead of raising
+    (exit 1 before), and no RuntimeWarning is printed."""
+    from cdpr_sym.cli import main
+
+    code = main(["hinf", *argv])
+    err = capsys.readouterr().err
+    assert code == 3, err
+    assert "Traceback" not in err and "Warning" not in err
+    assert not [w for w in recwarn if issubclass(w.category, RuntimeWarning)]

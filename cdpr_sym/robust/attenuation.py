@@ -129,6 +129,12 @@ def rho2_min_sdp(
         problem.solve(solver=solver)
     except cp.error.SolverError as exc:
         return RhoMin(None, None, None, "sdp", f"solver error: {exc}")
+    except ValueError as exc:  # cvxpy's canonical data overflowed (products of huge gains)
+        if "NaN or Inf" not in str(exc):
+            raise
+        return RhoMin(
+            None, None, None, "sdp", "not posed: the SDP's data overflow double precision"
+        )
     status = str(problem.status)
     if status not in ("optimal", "optimal_inaccurate") or s.value is None:
         return RhoMin(None, None, None, "sdp", status)

@@ -178,7 +178,7 @@ def require_symmetric(M: np.ndarray, name: str = "Q", rtol: float = 1e-12) -> np
             f"{name} must be symmetric ({name} = {name}^T, a weighting matrix of eq 60), "
             f"got {name.lower()}12 = {M[0, 1]:g} and {name.lower()}21 = {M[1, 0]:g}"
         )
-    return 0.5 * (M + M.T)
+    return 0.5 * M + 0.5 * M.T  # halves first: (M + M^T) overflows for entries near 1.8e308
 
 
 def riccati_residual(
@@ -237,7 +237,7 @@ def definiteness(M: np.ndarray, rtol: float = PD_RTOL) -> tuple[bool, np.ndarray
         The eigenvalues of ``(M + M^T)/2``, ascending.
     """
     M = np.asarray(M, dtype=float)
-    eig = np.linalg.eigvalsh(0.5 * (M + M.T))
+    eig = np.linalg.eigvalsh(0.5 * M + 0.5 * M.T)
     top = float(np.max(np.abs(eig))) if eig.size else 0.0
     return bool(eig[0] > 0.0 and eig[0] > rtol * top), eig
 

@@ -83,7 +83,7 @@ class LmiResult:
 
 
 def _sym(M):
-    return 0.5 * (M + M.T)
+    return 0.5 * M + 0.5 * M.T
 
 
 def solve_lmi(
@@ -165,9 +165,14 @@ def _solve_once(cp, A, B, Q, beta, margin, solver):
     """One SDP in given coordinates; returns (feasible, P or None, status)."""
     n, m = B.shape
     # Scaling that leaves (60) invariant: P = c P_c solves it for (Q / c, beta c).
-    c = riccati_scaling(A, Q, beta)
-    Qc, bc = (1.0 + margin) * Q / c, beta * c
-    BBt = B @ B.T
+    with np.errstate(all="ignore"):
+        c = riccati_scaling(A, Q, beta)
+        Qc, bc = (1.0 + margin) * Q / c, beta * c
+        BBt = B @ B.T
+        data = [A, Qc, BBt * bc, np.linalg.inv(Qc) if beta >= 0 else np.eye(m) / abs(bc)]
+    if not all(np.all(np.isfinite(d)) for d in data):
+        # the SDP's data do not fit in double precision even after scaling: not an answer
+        return None, None, "not posed: the SDP's data overflow double precision"
     if beta >= 0:
         Qinv = np.linalg.inv(Qc)
         X = cp.Variable((n, n), symmetric=True)
@@ -184,6 +189,10 @@ def _solve_once(cp, A, B, Q, beta, margin, solver):
     except cp.error.SolverError as exc:
         first = str(exc).split(". ")[0].rstrip(".")
         return None, None, f"solver error: {first}"
+    except ValueError as exc:  # cvxpy's canonical data overflowed (products of huge gains)
+        if "NaN or Inf" not in str(exc):
+            raise
+        return None, None, "not posed: the SDP's data overflow double precision"
     status = str(problem.status)
     if status in _INFEASIBLE:
         return False, None, status

@@ -143,7 +143,7 @@ def hamiltonian(A: np.ndarray, B: np.ndarray, Q: np.ndarray, beta: float) -> np.
 
 
 def _sym(M: np.ndarray) -> np.ndarray:
-    return 0.5 * (M + M.T)
+    return 0.5 * M + 0.5 * M.T
 
 
 def _relative(P, A, B, Q, beta) -> tuple[np.ndarray, float]:
