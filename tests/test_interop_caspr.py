@@ -368,3 +368,17 @@ def test_caspr_cogiro_imports_to_the_builtin(tmp_path: Path, capsys) -> None:  #
     for key in ("anchors", "attachments", "com", "inertia", "fmin", "fmax", "gravity", "home"):
         assert np.array_equal(getattr(spec, key), getattr(ref, key)), key
     assert spec.mass == ref.mass and doc["digest"] == spec.digest()
+
+
+def test_export_to_a_new_folder_named_with_a_trailing_slash(tmp_path, monkeypatch) -> None:  # noqa: ANN001
+    """`--out caspr/` is a folder (created), not the stem `caspr` in the current folder."""
+    from cdpr_sym.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    assert main(["export", "ipanema1", "--format", "caspr", "--out", "model/"]) == 0
+    assert sorted(p.name for p in (tmp_path / "model").iterdir()) == [
+        "model_bodies.xml",
+        "model_cables.xml",
+    ]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["model"]
+    assert main(["import", "model/", "--name", "back", "--out", "back.toml"]) == 0

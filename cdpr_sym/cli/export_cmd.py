@@ -47,7 +47,9 @@ def run(args: argparse.Namespace) -> int:
         files = {out: mjcf.mjcf(spec)}
     elif args.format == "caspr":
         bodies, cables = caspr.write(spec)
-        bpath, cpath = caspr.file_names(out)
+        bpath, cpath = caspr.file_names(args.out)
+        if args.out.endswith(("/", "\\")) and not bpath.parent.exists():
+            bpath.parent.mkdir(parents=True)  # a folder asked for by its trailing slash
         files = {bpath: bodies, cpath: cables}
     else:
         files = {out: wcrfx.write(spec)}

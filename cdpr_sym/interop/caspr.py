@@ -361,7 +361,7 @@ def _document(root: ET.Element, doctype: str, spec: RobotSpec) -> str:
     return f'<?xml version="1.0" encoding="utf-8"?>\n{doctype}\n{note}\n{body}\n'
 
 
-def file_names(out: Path) -> tuple[Path, Path]:
+def file_names(out: str | Path) -> tuple[Path, Path]:
     """The bodies and cables file names for an export to ``out`` (a folder or a stem).
 
     ``models/myrobot`` -> ``models/myrobot/myrobot_bodies.xml`` and ``..._cables.xml`` when
@@ -369,7 +369,8 @@ def file_names(out: Path) -> tuple[Path, Path]:
     (``x/robot`` -> ``x/robot_bodies.xml``, ``x/robot_cables.xml``; a trailing ``_bodies.xml``
     or ``.xml`` is dropped).
     """
-    text = str(out)
+    text = str(out)  # a str keeps its trailing slash (a Path drops it)
+    out = Path(out)
     if out.is_dir() or text.endswith(("/", "\\")):
         stem = out / out.resolve().name
     else:
