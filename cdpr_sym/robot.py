@@ -47,6 +47,10 @@ BOUNDS = {
     "winch": (1e9, "(SI)"),
 }
 
+#: Smallest fmax [N]: the tension solvers work in units of the largest limit, and 1/fmax must
+#: stay far from overflow (the counterpart of the 1e100 N bound above).
+MIN_FMAX = 1e-100
+
 _TOP_KEYS = {"name", "description", "gravity", "platform", "limits", "winch", "cables", "cable"}
 _PLATFORM_KEYS = {"mass", "com", "inertia", "home"}
 _LIMIT_KEYS = {"fmin", "fmax"}
@@ -479,6 +483,12 @@ class _Validator:
             raise self.fail(f"{path}.fmin", f"expected fmin >= 0 (cables only pull), got {fmin:g}")
         if fmin >= fmax:
             raise self.fail(f"{path}.fmax", f"expected fmax > fmin = {fmin:g}, got fmax = {fmax:g}")
+        if fmax < MIN_FMAX:
+            raise self.fail(
+                f"{path}.fmax",
+                f"expected fmax >= {MIN_FMAX:g} N (tension limits are solved in units of fmax; "
+                f"below that they overflow), got {fmax:g}",
+            )
 
     def check_inertia(self, inertia: np.ndarray) -> None:
         path = "platform.inertia"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -367,3 +368,26 @@ def test_duplicates_among_many_cables_are_found_and_named() -> None:
     text = BASE + CABLE.replace("0.0]\nattachment", "-0.0]\nattachment")
     with pytest.raises(InputError, match=r"cables\[9\]: same anchor and attachment as cables\[8\]"):
         parse_robot(text, "x.toml")
+
+
+def test_denormal_fmax_is_refused_and_a_tiny_one_is_answered(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    """fmax = 5e-324 (found by the full fuzz sample) overflowed 1/fmax in the tension solver:
+    refused at validation; fmax = 1e-90 is valid and the answer is a clean "infeasible"."""
+    import warnings
+
+    from cdpr_sym.cli import main
+
+    text = builtin_path("ipanema1").read_text()
+    for fmax, code, message in (
+        ("5e-324", 2, "limits.fmax: expected fmax >= 1e-100 N"),
+        ("1e-90", 3, "infeasible"),
+    ):
+        path = tmp_path / f"tiny{code}.toml"
+        path.write_text(re.sub(r"fmax = [0-9.]+", f"fmax = {fmax}", text, count=1))
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            assert main(["tension", str(path)]) == code
+        err = capsys.readouterr().err
+        assert message in err and err.count("\n") == 1, err
