@@ -54,7 +54,29 @@ class _Parser(argparse.ArgumentParser):
         )
 
     def error(self, message: str) -> NoReturn:
-        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+        detail = f"{message} (see {self.prog} --help)"
+        if _WANTS_JSON:
+            _print_error_document(2, detail, self.prog.removeprefix("cdpr-sym").strip() or None)
+        self.exit(2, f"{self.prog}: error: {detail}\n")
+
+
+#: Whether the command line asked for --json (set by :func:`main` before parsing, so that an
+#: argument error is a JSON document too).
+_WANTS_JSON = False
+
+
+def _print_error_document(code: int, message: str, command: str | None) -> None:
+    """The JSON document of an error or of a "no" that printed no document of its own."""
+    from cdpr_sym.cli import common
+    from cdpr_sym.jsonout import dumps, error_document
+
+    if common.JSON_PRINTED:
+        return
+    doc = error_document(code, message, command)
+    if code == 3:
+        doc["status"] = "no"
+    sys.stdout.write(dumps(doc) + "\n")
+    common.JSON_PRINTED = True
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -80,6 +102,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``cdpr-sym`` console script; returns the exit status."""
+    global _WANTS_JSON
+    from cdpr_sym.cli import common
+
+    words = sys.argv[1:] if argv is None else argv
+    _WANTS_JSON = "--json" in words
+    common.JSON_PRINTED = False
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
@@ -87,6 +115,8 @@ def main(argv: list[str] | None = None) -> int:
             return int(args.func(args) or 0)
     except CdprError as exc:
         print(f"cdpr-sym {args.command}: error: {exc}", file=sys.stderr)
+        if getattr(args, "json", False):
+            _print_error_document(exc.exit_code, str(exc), args.command)
         return exc.exit_code
     except KeyboardInterrupt:
         print("cdpr-sym: interrupted", file=sys.stderr)
@@ -99,11 +129,12 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as exc:  # noqa: BLE001 - the CLI must never show a traceback
         if os.environ.get("CDPR_SYM_DEBUG") == "1":
             raise
-        print(
-            f"cdpr-sym {args.command}: internal error: {type(exc).__name__}: {exc} "
-            "(set CDPR_SYM_DEBUG=1 for the traceback)",
-            file=sys.stderr,
+        text = (
+            f"internal error: {type(exc).__name__}: {exc} (set CDPR_SYM_DEBUG=1 for the traceback)"
         )
+        print(f"cdpr-sym {args.command}: {text}", file=sys.stderr)
+        if getattr(args, "json", False):
+            _print_error_document(1, text, args.command)
         return 1
 
 

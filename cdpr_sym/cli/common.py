@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from typing import Any
 
 import numpy as np
+
+from cdpr_sym.jsonout import to_jsonable  # noqa: F401 - re-exported for the commands
 
 
 def add_robot_argument(parser: argparse.ArgumentParser, *, optional: bool = False) -> None:
@@ -132,31 +133,18 @@ def check_plot_output(path: str, force: bool, flag: str = "--plot") -> None:
     check_output(path, force, flag)
 
 
-def to_jsonable(value: Any) -> Any:
-    """Convert numpy arrays (matrices as lists of rows) and scalars to JSON types.
-
-    Non-finite floats become ``null``: JSON has no NaN, and cdpr-sym never prints one silently.
-    """
-    if isinstance(value, dict):
-        return {str(k): to_jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [to_jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return to_jsonable(value.tolist())
-    if isinstance(value, (np.bool_, bool)):
-        return bool(value)
-    if isinstance(value, (np.integer,)):
-        return int(value)
-    if isinstance(value, (float, np.floating)):
-        value = float(value)
-        return value if math.isfinite(value) else None
-    return value
-
-
 def print_json(document: dict[str, Any]) -> None:
-    """Print one JSON document on stdout."""
-    json.dump(to_jsonable(document), sys.stdout, indent=2, allow_nan=False)
-    sys.stdout.write("\n")
+    """Print one JSON document on stdout under the rules of :mod:`cdpr_sym.jsonout` (rows on
+    one line, exact floats, no -0.0, rounding noise as 0, NaN as null)."""
+    from cdpr_sym.jsonout import dumps
+
+    global JSON_PRINTED
+    sys.stdout.write(dumps(document) + "\n")
+    JSON_PRINTED = True
+
+
+#: Whether this process printed its JSON document (the error document is printed only if not).
+JSON_PRINTED = False
 
 
 def format_matrix(name: str, value: np.ndarray, precision: int = 6) -> str:

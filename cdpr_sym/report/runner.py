@@ -262,7 +262,7 @@ def build_report(
         (tmp / "index.html").write_text(to_html(doc, tmp), encoding="utf-8")
         files = sorted({p.name for p in tmp.iterdir()} | {"report.json"})
         summary = _summary(spec, out, settings, doc, seconds, files)
-        from cdpr_sym.cli.common import to_jsonable
+        from cdpr_sym.jsonout import to_jsonable
 
         (tmp / "report.json").write_text(
             json.dumps(to_jsonable(summary), indent=2, allow_nan=False, default=str) + "\n",
