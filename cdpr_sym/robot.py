@@ -124,6 +124,9 @@ class RobotSpec:
         """Number of cables m."""
         return int(self.anchors.shape[0])
 
+    def _inertia_line(self) -> str:
+        return f"  inertia:    {_inertia_text(self.inertia)}"
+
     def to_dict(self) -> dict[str, Any]:
         """The spec as a plain dictionary in the TOML file's structure (per-cable limits
         written out in full)."""
@@ -174,7 +177,7 @@ class RobotSpec:
             f"  source:     {self.source}",
             f"  cables:     {self.num_cables}",
             f"  mass:       {self.mass:g} kg, CoM {_vec(self.com)} m (platform frame)",
-            f"  inertia:    {_vec(self.inertia.diagonal())} kg m^2 (diagonal, about the CoM)",
+            self._inertia_line(),
             f"  gravity:    {_vec(self.gravity)} m/s^2",
             f"  limits:     fmin {_vec(self.fmin) if np.ptp(self.fmin) else f'{self.fmin[0]:g}'} N,"
             f" fmax {_vec(self.fmax) if np.ptp(self.fmax) else f'{self.fmax[0]:g}'} N",
@@ -192,6 +195,14 @@ class RobotSpec:
         for i, (a, b) in enumerate(zip(self.anchors, self.attachments, strict=True), start=1):
             lines.append(f"  {i:5d}  {_vec(a):34s} {_vec(b)}")
         return "\n".join(lines)
+
+
+def _inertia_text(inertia: np.ndarray) -> str:
+    """The inertia for a summary: its diagonal when it is diagonal, else every row."""
+    if np.count_nonzero(inertia - np.diag(np.diagonal(inertia))) == 0:
+        return f"{_vec(inertia.diagonal())} kg m^2 (diagonal, about the CoM)"
+    rows = ", ".join(_vec(row) for row in inertia)
+    return f"[{rows}] kg m^2 (full tensor, about the CoM, platform axes)"
 
 
 def _vec(v: np.ndarray) -> str:

@@ -14,7 +14,8 @@ from hypothesis import strategies as st
 from cdpr_sym.cli import main
 from cdpr_sym.robot import builtin_path
 
-KEYS = ["robot", "q", "qd", "R", "P", "lengths", "unit_vectors", "J", "W", "M", "C", "C_qd", "G"]
+KEYS = ["command", "robot", "status", "q", "qd", "R", "P", "lengths", "unit_vectors", "J", "W", "M"]
+KEYS += ["C", "C_qd", "G", "seconds"]
 
 
 def run_json(capsys: pytest.CaptureFixture, *argv: str) -> tuple[int, dict, str]:

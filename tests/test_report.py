@@ -107,7 +107,9 @@ def test_quick_report_on_a_builtin_robot(builtin_report) -> None:
     status, out, stdout, stderr = builtin_report
     assert status == 0, stderr
     doc = check_report(out, failed=set())
-    assert json.loads(stdout) == json.loads((out / "report.json").read_text())
+    printed = json.loads(stdout)  # report.json plus the contract's command and status
+    assert printed.pop("command") == "report" and printed.pop("status") == "ok"
+    assert printed == json.loads((out / "report.json").read_text())
     assert doc["robot"] == "ipanema1" and doc["quick"] is True
     # one progress line when each stage starts and one when it ends
     for i, stage in enumerate(STAGES, 1):

@@ -16,6 +16,11 @@ from cdpr_sym.robust.region import solvability_map
 
 ROOT = Path(__file__).resolve().parents[1]
 TOP_KEYS = {
+    "command",
+    "status",
+    "holds",
+    "reasons",
+    "seconds",
     "inputs",
     "beta",
     "am_hurwitz",

@@ -82,13 +82,13 @@ def test_tension_rows_equal_the_solver_and_statuses():
         if plan.values["fmin"] > plan.values["fmax"]:  # not a robot: an error row
             assert row["status"] == "error" and f"s.toml, run {i}: limits.fmax" in row["message"]
             assert "expected fmax > fmin = 800" in row["message"]
-            assert row["tensions"] is None and row["wrench"] is None
+            assert row["tensions"] is None and row["w_c"] is None
             continue
         spec = perturb_robot(study.robot, plan.values, 3, plan.sample, "x")
         q = spec.home.copy()
         q[2] = plan.values["z"]
         res = TensionSolver(spec).solve(q)
-        np.testing.assert_allclose(row["wrench"], res.wrench[0], rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(row["w_c"], res.wrench[0], rtol=1e-12, atol=1e-12)
         if res.status_name(0) == "optimal":
             assert row["status"] == "ok" and row["message"] == ""
             np.testing.assert_allclose(row["tensions"], res.tensions[0], rtol=1e-12)

@@ -17,7 +17,23 @@ from cdpr_sym.robot import load_robot
 from cdpr_sym.tension import TensionSolver
 from cdpr_sym.tension.trajectory import derivatives, read_csv, solve_trajectory
 
-KEYS = ["robot", "q", "wrench", "status", "tensions", "residual", "objective", "method"]
+KEYS = [
+    "command",
+    "robot",
+    "status",
+    "feasible",
+    "q",
+    "w_ext",
+    "w_c",
+    "tensions",
+    "residual",
+    "capacity_margin",
+    "capacity_norm",
+    "objective",
+    "method",
+    "message",
+    "seconds",
+]
 HEADER = "t,x,y,z,theta,phi,psi"
 
 
@@ -36,9 +52,10 @@ def test_json_contract_at_home(capsys: pytest.CaptureFixture) -> None:
     doc = json.loads(out)
     assert list(doc) == KEYS
     assert doc["robot"] == "ipanema1" and doc["q"] == [0, 0, 1, 0, 0, 0]
-    assert doc["status"] == "optimal" and doc["objective"] == "midpoint"
+    assert doc["status"] == "ok" and doc["feasible"] and doc["objective"] == "midpoint"
     assert doc["method"] == "fast"
-    np.testing.assert_allclose(doc["wrench"], [0, 0, 25 * 9.81, 0, 0, 0], atol=1e-12)
+    np.testing.assert_allclose(doc["w_c"], [0, 0, 25 * 9.81, 0, 0, 0], atol=1e-12)
+    assert doc["w_ext"] == [0.0] * 6 and doc["capacity_margin"] > 0
     d = 25 * 9.81 * math.sqrt(1.94**2 + 1.44**2 + 1) / 8
     np.testing.assert_allclose(doc["tensions"], [360 + d] * 4 + [360 - d] * 4, rtol=1e-12)
     assert doc["residual"] < 1e-9
@@ -57,7 +74,8 @@ def test_matches_the_python_api_with_rates_and_wrench(capsys: pytest.CaptureFixt
         assert status == 0, err
         doc = json.loads(out)
         res = TensionSolver("ipanema1", objective="min-norm").solve(q, qd, qdd, wrench)
-        np.testing.assert_allclose(doc["wrench"], res.wrench[0], rtol=1e-13)
+        np.testing.assert_allclose(doc["w_c"], res.wrench[0], rtol=1e-13)
+        assert doc["w_ext"] == wrench
         np.testing.assert_allclose(doc["tensions"], res.tensions[0], atol=720e-6)
         assert doc["method"] == method and doc["objective"] == "min-norm"
 
@@ -86,7 +104,9 @@ def test_text_output(capsys: pytest.CaptureFixture) -> None:
     status, out, _ = run(capsys, "tension", "ipanema1", "--objective", "min-norm")
     assert status == 0
     assert "status: optimal" in out and "fmin" in out and "residual" in out
-    assert out.splitlines()[-2].lstrip().startswith("8 ")  # cables numbered from 1 to 8
+    lines = out.splitlines()
+    assert lines[-3].lstrip().startswith("8 ")  # cables numbered from 1 to 8
+    assert lines[-1].startswith("capacity margin: ") and "inf-norm" in lines[-1]
 
 
 @pytest.mark.parametrize(
@@ -338,7 +358,7 @@ def test_home_pose_is_default_for_every_robot(capsys: pytest.CaptureFixture) -> 
         status, out, _ = run(capsys, "tension", name, "--json")
         doc = json.loads(out)
         assert doc["q"] == load_robot(name).home.tolist()
-        assert status == (0 if doc["status"] == "optimal" else 3)
+        assert status == (0 if doc["status"] == "ok" else 3)
 
 
 def test_utf8_bom_is_accepted(capsys: pytest.CaptureFixture, tmp_path: Path) -> None:

@@ -75,7 +75,16 @@ def test_cli_json_csv_png(capsys: pytest.CaptureFixture, tmp_path: Path) -> None
     text, err = capsys.readouterr()
     assert status == 0, err
     doc = json.loads(text)
-    assert list(doc) == ["robot", "criterion", "poses", "inside", "fraction", "seconds"]
+    assert list(doc) == [
+        "command",
+        "robot",
+        "status",
+        "criterion",
+        "poses",
+        "inside",
+        "fraction",
+        "seconds",
+    ]
     assert doc["robot"] == "ipanema2" and doc["criterion"] == "wrench-feasible"
     assert doc["poses"] == 189
     spec = load_robot("ipanema2")

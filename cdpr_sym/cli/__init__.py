@@ -110,6 +110,9 @@ def main(argv: list[str] | None = None) -> int:
     common.JSON_PRINTED = False
     parser = build_parser()
     args = parser.parse_args(argv)
+    import time
+
+    common.JSON_CONTEXT.update(command=args.command, start=time.perf_counter())
     try:
         with handle_termination(children=not getattr(args, "own_children", False)):
             return int(args.func(args) or 0)

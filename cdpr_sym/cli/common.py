@@ -134,17 +134,33 @@ def check_plot_output(path: str, force: bool, flag: str = "--plot") -> None:
 
 
 def print_json(document: dict[str, Any]) -> None:
-    """Print one JSON document on stdout under the rules of :mod:`cdpr_sym.jsonout` (rows on
-    one line, exact floats, no -0.0, rounding noise as 0, NaN as null)."""
+    """Print one JSON document on stdout under the JSON contract (docs/json.md): ``command``,
+    ``robot`` (when given) and ``status`` first (``ok`` unless the command set a "no" reason),
+    ``seconds`` (the command's wall time unless it measured its own), then the command's keys;
+    numbers under the rules of :mod:`cdpr_sym.jsonout` (rows on one line, exact floats, no
+    -0.0, rounding noise as 0, NaN as null)."""
+    import time
+
     from cdpr_sym.jsonout import dumps
 
     global JSON_PRINTED
-    sys.stdout.write(dumps(document) + "\n")
+    doc: dict[str, Any] = {}
+    if JSON_CONTEXT.get("command"):
+        doc["command"] = JSON_CONTEXT["command"]
+    if "robot" in document:
+        doc["robot"] = document["robot"]
+    doc["status"] = document.get("status", "ok")
+    doc.update(document)
+    if "seconds" not in doc and JSON_CONTEXT.get("start") is not None:
+        doc["seconds"] = time.perf_counter() - JSON_CONTEXT["start"]
+    sys.stdout.write(dumps(doc) + "\n")
     JSON_PRINTED = True
 
 
 #: Whether this process printed its JSON document (the error document is printed only if not).
 JSON_PRINTED = False
+#: The running command and its start (perf_counter), set by :func:`cdpr_sym.cli.main`.
+JSON_CONTEXT: dict[str, Any] = {}
 
 
 def format_matrix(name: str, value: np.ndarray, precision: int = 6) -> str:

@@ -230,7 +230,16 @@ def run(args: argparse.Namespace) -> int:
             )
         print(f"cdpr-sym hinf: wrote {args.plot}", file=sys.stderr)
     if args.json:
-        print_json(design.to_dict())
+        doc = design.to_dict()
+        reasons = list(design.reasons)
+        print_json(
+            {
+                "status": "ok" if design.holds else "does-not-hold",
+                "holds": design.holds,
+                "reasons": reasons,
+                **doc,
+            }
+        )
     else:
         print(format_design(design))
     return 0 if design.holds else 3

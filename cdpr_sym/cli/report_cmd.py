@@ -76,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
     )
     failed = result.failed
     if args.json:
-        print_json(result.summary)
+        print_json({"status": "failed" if failed else "ok", **result.summary})
     else:
         print(
             f"cdpr-sym report: wrote {out / 'index.md'} and {out / 'index.html'} "

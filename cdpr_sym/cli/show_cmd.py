@@ -25,7 +25,8 @@ def run(args: argparse.Namespace) -> int:
 
     spec = load_robot(args.robot)
     if args.json:
-        doc = spec.to_dict()
+        doc = {"robot": spec.name, **spec.to_dict()}  # the name under `robot`, as everywhere
+        del doc["name"]
         doc["source"] = spec.source
         doc["digest"] = spec.digest()
         print_json(doc)

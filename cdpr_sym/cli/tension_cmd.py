@@ -98,17 +98,23 @@ def _run_pose(args: argparse.Namespace) -> int:
     res = solver.solve(q, qd, qdd, w_ext)
     status = res.status_name(0)
     optimal = status == "optimal"
+    margin = _capacity(solver, q, qd, qdd, w_ext)
     if args.json:
         print_json(
             {
                 "robot": spec.name,
+                "status": "ok" if optimal else status,
+                "feasible": optimal,
                 "q": q,
-                "wrench": res.wrench[0],
-                "status": status,
+                "w_ext": np.zeros(6) if w_ext is None else w_ext,
+                "w_c": res.wrench[0],
                 "tensions": res.tensions[0] if optimal else None,
                 "residual": res.residual[0] if optimal else None,
+                "capacity_margin": margin.value[0] if margin is not None else None,
+                "capacity_norm": margin.describe() if margin is not None else None,
                 "objective": res.objective,
                 "method": res.method,
+                "message": None if optimal else res.reason(0),
             }
         )
     else:
@@ -127,11 +133,25 @@ def _run_pose(args: argparse.Namespace) -> int:
                     f"{i + 1:5d}  {fi:12.6g}  {spec.fmin[i]:12.6g}  {spec.fmax[i]:12.6g}  {mark}"
                 )
             lines.append(f"residual |W f - w_c| = {res.residual[0]:.3g}")
+        if margin is not None:
+            lines.append(f"capacity margin: {margin.value[0]:.6g} N ({margin.describe()})")
         print("\n".join(lines))
     if not optimal:
         print(f"cdpr-sym tension: {res.reason(0)}", file=sys.stderr)
         return 3
     return 0
+
+
+def _capacity(solver, q, qd, qdd, w_ext):  # noqa: ANN001, ANN202
+    """The capacity margin of w_c at the pose (None where W or w_c is not finite)."""
+    import numpy as np
+
+    from cdpr_sym.tension.capacity import capacity_margin
+
+    w_mat, w_c = solver.cable_wrench(q, qd, qdd, w_ext)
+    if not (np.all(np.isfinite(w_mat)) and np.all(np.isfinite(w_c))):
+        return None
+    return capacity_margin(w_mat, w_c, solver.spec.fmin, solver.spec.fmax)
 
 
 def _run_trajectory(args: argparse.Namespace) -> int:

@@ -95,7 +95,8 @@ def run(args: argparse.Namespace) -> int:
     )
 
     if args.json:
-        print_json(report.to_dict())
+        doc = report.to_dict()
+        print_json({"status": "ok" if doc.get("passed") else "failed", **doc})
     else:
         print(
             f"cdpr-sym verify {spec.name}: {len(report.checks)} checks at {report.poses} random "

@@ -9,7 +9,6 @@ between processes in full.
 
 from __future__ import annotations
 
-import multiprocessing
 import os
 import time
 from collections.abc import Callable, Sequence
@@ -168,8 +167,9 @@ def run_all(
             if progress is not None:
                 progress(done, len(runs))
     else:
-        method = "fork" if "fork" in multiprocessing.get_all_start_methods() else None
-        ctx = multiprocessing.get_context(method)
+        from cdpr_sym.pools import pool_context
+
+        ctx = pool_context(preload=["cdpr_sym.report.simulations"])
         with ctx.Pool(workers, initializer=_init, initargs=job) as pool:
             ordered = [runs[i] for i in order]
             for done, record in enumerate(pool.imap_unordered(run_one, ordered), 1):

@@ -28,7 +28,7 @@ COMPONENTS = {
     "rms_error": POSE_NAMES,
     "max_error": POSE_NAMES,
     "final_error": POSE_NAMES,
-    "wrench": ("fx", "fy", "fz", "mx", "my", "mz"),
+    "w_c": ("fx", "fy", "fz", "mx", "my", "mz"),
 }
 FIGURES = "figures"
 

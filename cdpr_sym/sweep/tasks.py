@@ -44,7 +44,7 @@ METRICS: dict[str, dict[str, str]] = {
         "wall_seconds": "float",
         "realtime_factor": "float",
     },
-    "tension": {"wrench": "list", "tensions": "list", "residual": "float"},
+    "tension": {"w_c": "list", "tensions": "list", "residual": "float"},
     "workspace": {"poses": "int", "inside": "int", "fraction": "float"},
     "hinf": {
         "beta": "float",
@@ -203,7 +203,7 @@ def _tension(spec: RobotSpec, opts: dict, values: dict) -> Outcome:
     res = solver.solve(q, qd, qdd, w_ext)
     optimal = res.status_name(0) == "optimal"
     metrics = {
-        "wrench": res.wrench[0],
+        "w_c": res.wrench[0],
         "tensions": res.tensions[0] if optimal else None,
         "residual": res.residual[0] if optimal else None,
     }

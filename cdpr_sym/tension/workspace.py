@@ -22,7 +22,6 @@ The poses are evaluated in chunks, on all cores (a ``multiprocessing`` pool of
 from __future__ import annotations
 
 import dataclasses
-import multiprocessing
 import os
 import time
 from pathlib import Path
@@ -177,8 +176,9 @@ def compute(
             if progress is not None:
                 progress(done / n)
     else:
-        method = "fork" if "fork" in multiprocessing.get_all_start_methods() else None
-        ctx = multiprocessing.get_context(method)
+        from cdpr_sym.pools import pool_context
+
+        ctx = pool_context(preload=["cdpr_sym.tension.workspace"])
         with ctx.Pool(workers) as pool:
             for part in pool.imap(_task, [(spec, c, criterion) for c in chunks]):
                 parts.append(part)
