@@ -69,7 +69,7 @@ def test_codegen_writes_everything_then_hits_the_cache(
     assert status == 0, err
     assert second["cache"]["hit"] is True
     assert second["cache"]["key"] == first["cache"]["key"]
-    assert second["seconds"]["compile"] == 0.0
+    assert second["timings"]["compile"] == 0.0
     lib_a = (tmp_path / "a" / "libipanema1.so").read_bytes()
     assert (tmp_path / "b" / "libipanema1.so").read_bytes() == lib_a
     assert snapshot(tmp_path / "a") == snapshot(tmp_path / "b")  # deterministic output

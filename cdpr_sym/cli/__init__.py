@@ -63,6 +63,8 @@ class _Parser(argparse.ArgumentParser):
 #: Whether the command line asked for --json (set by :func:`main` before parsing, so that an
 #: argument error is a JSON document too).
 _WANTS_JSON = False
+#: The subcommand named on the command line, for errors argparse reports at the top level.
+_COMMAND_GUESS: str | None = None
 
 
 def _print_error_document(code: int, message: str, command: str | None) -> None:
@@ -72,7 +74,7 @@ def _print_error_document(code: int, message: str, command: str | None) -> None:
 
     if common.JSON_PRINTED:
         return
-    doc = error_document(code, message, command)
+    doc = error_document(code, message, command or _COMMAND_GUESS)
     if code == 3:
         doc["status"] = "no"
     sys.stdout.write(dumps(doc) + "\n")
@@ -102,11 +104,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``cdpr-sym`` console script; returns the exit status."""
-    global _WANTS_JSON
+    global _WANTS_JSON, _COMMAND_GUESS
     from cdpr_sym.cli import common
 
     words = sys.argv[1:] if argv is None else argv
     _WANTS_JSON = "--json" in words
+    names = {m.removesuffix("_cmd") for m in COMMAND_MODULES}
+    _COMMAND_GUESS = next((w for w in words if w in names), None)
     common.JSON_PRINTED = False
     parser = build_parser()
     args = parser.parse_args(argv)

@@ -156,7 +156,8 @@ def summary(result: Any) -> dict[str, Any]:
         },
         "compiler": result.compiler,
         "compiler_warnings": result.warnings,
-        "seconds": result.seconds,
+        "seconds": result.seconds.get("total", 0.0),
+        "timings": result.seconds,  # model, sources, compile, total [s]
     }
 
 

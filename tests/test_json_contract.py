@@ -1,0 +1,144 @@
+"""The JSON contract (docs/json.md) on every command: good input and bad input under --json."""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+from pathlib import Path
+
+import pytest
+
+from cdpr_sym.cli import COMMAND_MODULES, main
+
+ROOT = Path(__file__).resolve().parents[1]
+VOCABULARY = {
+    "ok",
+    "infeasible",
+    "singular",
+    "not-converged",
+    "does-not-hold",
+    "failed",
+    "diverged",
+    "left-frame",
+    "incomplete",
+    "no",
+    "error",
+}
+NO_ROBOT = {"robots", "hinf"}
+
+GOOD = {
+    "robots": ["robots"],
+    "show": ["show", "cogiro"],
+    "eval": ["eval", "cogiro", "--q", "0.1", "0", "2", "0", "0.1", "0"],
+    "verify": ["verify", "ipanema1", "--poses", "1"],
+    "codegen": ["codegen", "ipanema1", "--out", "cg", "--no-compile"],
+    "tension": ["tension", "ipanema1"],
+    "stiffness": ["stiffness", "ipanema1", "--EA", "9e4"],
+    "workspace": [
+        "workspace",
+        "ipanema1",
+        "--x",
+        "-1",
+        "1",
+        "3",
+        "--y",
+        "0",
+        "0",
+        "1",
+        "--z",
+        "1",
+        "1",
+        "1",
+    ],
+    "hinf": ["hinf"],
+    "trajectory": [
+        "trajectory",
+        "ipanema1",
+        "--to",
+        "0.1",
+        "0",
+        "1",
+        "0",
+        "0",
+        "0",
+        "--rate",
+        "50",
+        "--out",
+        "p.csv",
+    ],
+    "simulate": ["simulate", "ipanema1", "--duration", "0.05", "--loop", "python"],
+    "export": ["export", "ipanema1", "--format", "caspr", "--out", "model/"],
+    "import": ["import", "model/", "--name", "back", "--out", "back.toml"],
+    "sweep": ["sweep", "studies/tension_limits.toml", "--dry-run"],
+}
+#: report's --json document (its report.json plus command and status) is checked by
+#: tests/test_report.py, which builds a report anyway; here only its bad input.
+SLOW = {"report"}
+BAD = {
+    "robots": ["robots", "--nope"],
+    "hinf": ["hinf", "--k1", "x"],
+    "sweep": ["sweep", "studies/none.toml", "--dry-run"],
+    "import": ["import", "missing.xml", "--out", "x.toml"],
+}
+
+
+def _commands() -> list[str]:
+    return [m.removesuffix("_cmd") for m in COMMAND_MODULES]
+
+
+def test_every_command_is_covered() -> None:
+    assert set(_commands()) == set(GOOD) | SLOW
+
+
+def _run(argv: list[str], capsys: pytest.CaptureFixture) -> tuple[int, str, str]:
+    try:
+        code = main(argv)
+    except SystemExit as stop:  # argument errors leave through argparse
+        code = int(stop.code)
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def _check_numbers(text: str) -> None:
+    assert "-0.0," not in text and "-0.0]" not in text and not re.search(r":\s*-0\.0\b", text)
+    for line in text.splitlines():  # a list of numbers is printed on one line
+        assert not re.fullmatch(r"\s*-?[0-9][0-9.eE+-]*,?", line), line
+
+
+@pytest.mark.parametrize("command", sorted(GOOD))
+def test_good_input(command: str, tmp_path: Path, monkeypatch, capsys) -> None:  # noqa: ANN001
+    argv = GOOD[command]
+    monkeypatch.chdir(tmp_path)
+    shutil.copytree(ROOT / "studies", tmp_path / "studies")
+    if command == "import":
+        assert main(GOOD["export"]) == 0
+        capsys.readouterr()
+    code, out, err = _run([*argv, "--json"], capsys)
+    assert code in (0, 3), err
+    doc = json.loads(out)
+    assert list(doc)[:1] == ["command"] and doc["command"] == command
+    assert doc["status"] in VOCABULARY and (doc["status"] == "ok") == (code == 0)
+    assert isinstance(doc["seconds"], float) and doc["seconds"] >= 0
+    if command not in NO_ROBOT:
+        assert isinstance(doc["robot"], str) and doc["robot"]
+    _check_numbers(out)
+
+
+@pytest.mark.parametrize("command", _commands())
+def test_bad_input_is_a_json_error_document(
+    command: str, tmp_path: Path, monkeypatch, capsys
+) -> None:  # noqa: ANN001, E501
+    monkeypatch.chdir(tmp_path)
+    if command in BAD:
+        argv = BAD[command]
+    else:  # every other command takes ROBOT first
+        argv = [command, "no_such_robot", *GOOD.get(command, [command, "x"])[2:]]
+    code, out, err = _run([*argv, "--json"], capsys)
+    assert code == 2, (argv, out, err)
+    doc = json.loads(out)
+    assert doc["status"] == "error" and doc["exit"] == 2 and doc["message"]
+    assert doc["command"] == command
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in err, err
+    assert doc["message"] in lines[0]
