@@ -5,21 +5,25 @@ Rules every command's ``--json`` output follows (README, "JSON output"):
 - matrices are lists of rows, vectors lists; a row is printed on one line;
 - non-finite numbers are ``null`` (JSON has no NaN), never printed silently as a number;
 - ``-0.0`` is printed as ``0.0``;
-- rounding noise is removed array by array: in a vector or matrix, an entry whose magnitude is
-  at most :data:`NOISE` (1e-12) times the largest magnitude of that array is printed as 0
-  (double-precision arithmetic over the few hundred operations of a model evaluation leaves
-  errors of a few 1e-14 relative, so such an entry is zero to the computation's accuracy);
-  scalars are printed as they are, since a small scalar (a residual) is a result;
+- rounding noise is removed only from the arrays a command names as well scaled (``clean``):
+  there an entry whose magnitude is at most :data:`NOISE` (1e-12) times the largest magnitude
+  of its array is printed as 0 (R, P, the unit vectors, J and W of ``eval``: double-precision
+  arithmetic leaves errors of a few 1e-16 to 1e-14 of their scale, so such an entry is zero
+  to the computation's accuracy). Other arrays are printed as computed: a matrix such as P of
+  a badly scaled design has entries 1e-15 of its largest that are results, not noise, and a
+  value that a solver knows to be exact (a tension at its limit) is made exact where it is
+  computed;
 - floats are printed with the shortest repr that reads back to the same double.
 
 >>> import numpy as np
->>> print(dumps({"M": np.array([[1.0, 3.9968e-13], [-0.0, 2.0]]), "residual": 4e-13}))
+>>> doc = {"R": np.array([[1.0, 3.9968e-13], [-0.0, 2.0]]), "P": [1e-15, 1.0]}
+>>> print(dumps(doc, clean={"R"}))
 {
-  "M": [
+  "R": [
     [1.0, 0.0],
     [0.0, 2.0]
   ],
-  "residual": 4e-13
+  "P": [1e-15, 1.0]
 }
 """
 
@@ -47,16 +51,17 @@ def _clean_array(arr: np.ndarray) -> np.ndarray:
     return arr + 0.0  # -0.0 -> 0.0
 
 
-def to_jsonable(value: Any) -> Any:
-    """Convert numpy arrays and scalars (recursively) to JSON types under the rules above."""
+def to_jsonable(value: Any, noise: bool = False) -> Any:
+    """Convert numpy arrays and scalars (recursively) to JSON types under the rules above;
+    ``noise=True`` also removes rounding noise array by array."""
     if isinstance(value, dict):
-        return {str(k): to_jsonable(v) for k, v in value.items()}
+        return {str(k): to_jsonable(v, noise) for k, v in value.items()}
     if isinstance(value, np.ndarray) and value.dtype.kind == "f":
-        return _plain(_clean_array(value).tolist())
+        return _plain((_clean_array(value) if noise else value + 0.0).tolist())
     if isinstance(value, (list, tuple)):
-        if value and all(isinstance(v, (float, np.floating)) for v in value):
+        if noise and value and all(isinstance(v, (float, np.floating)) for v in value):
             return _plain(_clean_array(np.asarray(value, dtype=float)).tolist())
-        return [to_jsonable(v) for v in value]
+        return [to_jsonable(v, noise) for v in value]
     if isinstance(value, np.ndarray):
         return _plain(value.tolist())
     return _plain(value)
@@ -98,10 +103,15 @@ def _encode(value: Any, indent: int) -> str:
     return json.dumps(value, allow_nan=False)
 
 
-def dumps(document: Any) -> str:
+def dumps(document: Any, clean: Any = ()) -> str:
     """One JSON document, indented, with every list of numbers (a vector, a matrix row) on
-    one line; the values converted by :func:`to_jsonable` first."""
-    return _encode(to_jsonable(document), 0)
+    one line; the values converted by :func:`to_jsonable` first, with rounding noise removed
+    from the top-level keys in ``clean``."""
+    if isinstance(document, dict):
+        converted = {str(k): to_jsonable(v, noise=k in clean) for k, v in document.items()}
+    else:
+        converted = to_jsonable(document)
+    return _encode(converted, 0)
 
 
 def error_document(exit_code: int, message: str, command: str | None = None) -> dict[str, Any]:

@@ -20,17 +20,23 @@ def test_floats_round_trip_exactly_and_rows_stay_on_one_line() -> None:
     assert sum(line.count("[") for line in lines) == 1 + 6 + 1
 
 
-def test_noise_is_relative_to_each_array() -> None:
+def test_noise_is_relative_to_each_array_and_only_where_asked() -> None:
     doc = to_jsonable(
         {
             "a": np.array([1.0, 0.5 * NOISE, -0.0, 2 * NOISE]),
             "b": np.array([1e-13, 2e-13]),  # a small array is not noise: its own scale
             "s": 3.9968e-13,  # scalars are results: kept
-        }
+        },
+        noise=True,
     )
     assert doc["a"] == [1.0, 0.0, 0.0, 2 * NOISE]
     assert doc["b"] == [1e-13, 2e-13]
     assert doc["s"] == 3.9968e-13
+    # without noise removal (the default) a badly scaled matrix keeps its small entries
+    kept = json.loads(dumps({"P": np.array([[1e10, 1e-6], [1e-6, 1e-15]])}))
+    assert kept["P"] == [[1e10, 1e-6], [1e-6, 1e-15]]
+    cleaned = json.loads(dumps({"R": np.array([1.0, 6.1e-17])}, clean={"R"}))
+    assert cleaned["R"] == [1.0, 0.0]
     assert str(to_jsonable(np.array([-0.0, 1.0]))[0]) == "0.0"
     assert str(to_jsonable(-0.0)) == "0.0"
 

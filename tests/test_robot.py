@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 import re
 import subprocess
@@ -259,7 +260,13 @@ def test_malformed_file_is_refused_by_the_cli(
     out, err = capsys.readouterr()
     assert status == 2, err
     assert str(path) in err and message in err, err
-    assert "Traceback" not in err and out == ""
+    assert "Traceback" not in err
+    assert json.loads(out) == {
+        "status": "error",
+        "exit": 2,
+        "message": err.split("error: ", 1)[1].strip(),
+        "command": "eval",
+    }
     assert len(err.strip().splitlines()) == 1
 
 

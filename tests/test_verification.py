@@ -118,7 +118,7 @@ def test_verify_malformed_robot_file_exits_2(tmp_path, capsys: pytest.CaptureFix
     path = tmp_path / "bad.toml"
     path.write_text('name = "bad"\n[platform]\nmass = -1\n')
     code, out, err = run_cli(capsys, "verify", str(path), "--json")
-    assert code == 2 and out == ""
+    assert code == 2 and json.loads(out)["status"] == "error"  # the JSON error document
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
 
 

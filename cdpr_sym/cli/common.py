@@ -133,12 +133,12 @@ def check_plot_output(path: str, force: bool, flag: str = "--plot") -> None:
     check_output(path, force, flag)
 
 
-def print_json(document: dict[str, Any]) -> None:
+def print_json(document: dict[str, Any], clean: Any = ()) -> None:
     """Print one JSON document on stdout under the JSON contract (docs/json.md): ``command``,
     ``robot`` (when given) and ``status`` first (``ok`` unless the command set a "no" reason),
     ``seconds`` (the command's wall time unless it measured its own), then the command's keys;
     numbers under the rules of :mod:`cdpr_sym.jsonout` (rows on one line, exact floats, no
-    -0.0, rounding noise as 0, NaN as null)."""
+    -0.0, NaN as null; rounding noise as 0 in the well-scaled arrays named in ``clean``)."""
     import time
 
     from cdpr_sym.jsonout import dumps
@@ -153,7 +153,7 @@ def print_json(document: dict[str, Any]) -> None:
     doc.update(document)
     if "seconds" not in doc and JSON_CONTEXT.get("start") is not None:
         doc["seconds"] = time.perf_counter() - JSON_CONTEXT["start"]
-    sys.stdout.write(dumps(doc) + "\n")
+    sys.stdout.write(dumps(doc, clean=clean) + "\n")
     JSON_PRINTED = True
 
 

@@ -84,7 +84,8 @@ def run(args: argparse.Namespace) -> int:
         doc.update({key: values[key] for key in ORDER})
         if notes:
             doc["undefined"] = notes
-        print_json(doc)
+        # R, P, the unit vectors, J and W are O(1) (lengths in m): their rounding noise is 0
+        print_json(doc, clean={"R", "P", "unit_vectors", "J", "W"})
         return 0
     print(f"robot {spec.name}  ({spec.num_cables} cables, source {spec.source})")
     print(format_matrix("q", q))
