@@ -169,7 +169,10 @@ def run_all(
     else:
         from cdpr_sym.pools import pool_context
 
-        ctx = pool_context(preload=["cdpr_sym.report.simulations"])
+        # the server imports CasADi and the simulator once; each worker forks from it
+        ctx = pool_context(
+            preload=["cdpr_sym.report.simulations", "cdpr_sym.sim.closed_loop", "cdpr_sym.model"]
+        )
         with ctx.Pool(workers, initializer=_init, initargs=job) as pool:
             ordered = [runs[i] for i in order]
             for done, record in enumerate(pool.imap_unordered(run_one, ordered), 1):
