@@ -168,3 +168,8 @@ def test_bad_arguments() -> None:
         capacity_margin(w, np.zeros(6), 0.0, 1.0, moment_scale=0.0)
     with pytest.raises(InputError, match="shape"):
         capacity_margin(w, np.zeros(5), 0.0, 1.0)
+    # C(m, 5) facet directions grow as m^5: 29 cables and more are refused, not attempted
+    # (a 10,000-cable robot file of the fuzz test took 24 GB before)
+    wide = np.hstack([np.eye(6)] * 5)[:, :29]
+    with pytest.raises(InputError, match=r"29 cables have C\(29, 5\) = 118,755"):
+        capacity_margin(wide, np.zeros(6), 0.0, 1.0)

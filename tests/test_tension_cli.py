@@ -382,3 +382,39 @@ def test_utf8_bom_is_accepted(capsys: pytest.CaptureFixture, tmp_path: Path) -> 
 def test_trajectory_device_is_refused(capsys: pytest.CaptureFixture, tmp_path: Path) -> None:
     with pytest.raises(InputError, match="not a regular file"):
         read_csv("/dev/null")
+
+
+def test_many_cables_give_no_capacity_margin_and_bounded_memory(
+    capsys: pytest.CaptureFixture, tmp_path: Path
+) -> None:
+    """A 40-cable robot: tensions as usual, capacity_margin null (C(40, 5) = 658,008 facets)."""
+    import resource
+
+    rng = np.random.default_rng(1)
+    lines = [
+        'name = "wide"',
+        "[platform]",
+        "mass = 10.0",
+        "inertia = [[1, 0, 0], [0, 1, 0], [0, 0, 1]]",
+        "home = [0, 0, 1, 0, 0, 0]",
+        "[limits]",
+        "fmin = 0.0",
+        "fmax = 1000.0",
+    ]
+    for _ in range(40):
+        a = rng.uniform([-2, -2, 0], [2, 2, 2])
+        b = rng.uniform(-0.1, 0.1, 3)
+        lines += [
+            "[[cables]]",
+            f"anchor = [{a[0]}, {a[1]}, {a[2]}]",
+            f"attachment = [{b[0]}, {b[1]}, {b[2]}]",
+        ]
+    path = tmp_path / "wide.toml"
+    path.write_text("\n".join(lines) + "\n")
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    status, out, err = run(capsys, "tension", str(path), "--json")
+    doc = json.loads(out)
+    assert doc["capacity_margin"] is None and doc["capacity_norm"] is None
+    assert status in (0, 3), err
+    grown = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before  # kB
+    assert grown < 500_000, grown

@@ -143,11 +143,16 @@ def _run_pose(args: argparse.Namespace) -> int:
 
 
 def _capacity(solver, q, qd, qdd, w_ext):  # noqa: ANN001, ANN202
-    """The capacity margin of w_c at the pose (None where W or w_c is not finite)."""
+    """The capacity margin of w_c at the pose (None where W or w_c is not finite, or for more
+    cables than :data:`cdpr_sym.tension.capacity.MAX_SUBSETS` allows)."""
+    import math
+
     import numpy as np
 
-    from cdpr_sym.tension.capacity import capacity_margin
+    from cdpr_sym.tension.capacity import MAX_SUBSETS, capacity_margin
 
+    if math.comb(solver.spec.num_cables, 5) > MAX_SUBSETS:
+        return None
     w_mat, w_c = solver.cable_wrench(q, qd, qdd, w_ext)
     if not (np.all(np.isfinite(w_mat)) and np.all(np.isfinite(w_c))):
         return None

@@ -47,6 +47,9 @@ BOUNDARY_RTOL = 1e-12
 
 #: Poses per vectorised block (keeps the work arrays in cache).
 CHUNK = 64
+#: Largest number of 5-subsets of cables (facet directions) per pose: C(28, 5) = 98,280. The
+#: count grows as m^5 / 120 (C(64, 5) = 7.6 million), so larger robots are refused.
+MAX_SUBSETS = 100_000
 
 
 @dataclasses.dataclass(frozen=True)
@@ -226,6 +229,11 @@ def capacity_margin(
             f"expected W of shape (N, 6, m) and wrenches (N, 6), got {mats.shape} and {ws.shape}"
         )
     m = mats.shape[2]
+    if math.comb(m, 5) > MAX_SUBSETS:
+        raise InputError(
+            f"capacity margin: {m} cables have C({m}, 5) = {math.comb(m, 5):,} facet directions "
+            f"per pose (at most {MAX_SUBSETS:,}, i.e. 28 cables, are computed)"
+        )
     lo, hi = np.broadcast_to(fmin, (m,)).astype(float), np.broadcast_to(fmax, (m,)).astype(float)
     d = scaling(moment_scale)
     mats = d[None, :, None] * mats
