@@ -490,18 +490,14 @@ def write(motion: Motion, path: str, stream=None) -> None:  # noqa: ANN001
     extension of ``path``; ``-`` writes CSV to ``stream``. Files are written to a temporary
     name in the same folder and renamed, so a reader never sees half a file.
     """
-    import os
-    import secrets
-    from pathlib import Path
+    from cdpr_sym.atomic import atomic_path
 
     data = table(motion)
     if path == "-":
         _write_csv(data, stream)
         return
-    dest = Path(path)
-    tmp = dest.with_name(f".{dest.name}.tmp-{secrets.token_hex(4)}")
-    try:
-        if dest.suffix.lower() == ".parquet":
+    with atomic_path(path, "out") as tmp:
+        if str(path).lower().endswith(".parquet"):
             import pyarrow as pa
             import pyarrow.parquet as pq
 
@@ -509,9 +505,6 @@ def write(motion: Motion, path: str, stream=None) -> None:  # noqa: ANN001
         else:
             with tmp.open("w", encoding="ascii", newline="") as handle:
                 _write_csv(data, handle)
-        os.replace(tmp, dest)
-    finally:
-        tmp.unlink(missing_ok=True)
 
 
 def _write_csv(data: np.ndarray, handle) -> None:  # noqa: ANN001

@@ -9,7 +9,6 @@ compared with the CasADi model of cdpr_sym (:class:`cdpr_sym.model.CdprModel`).
 
 from __future__ import annotations
 
-import os
 import sys
 from pathlib import Path
 
@@ -146,12 +145,9 @@ def main() -> int:
     if out is None:
         sys.stdout.write(text)
         return 0
-    tmp = out.with_name(f".{out.name}.tmp-{os.getpid()}")
-    try:
-        tmp.write_text(text, encoding="utf-8")
-        os.replace(tmp, out)
-    finally:
-        tmp.unlink(missing_ok=True)
+    from cdpr_sym.atomic import write_text
+
+    write_text(out, text, "--out")
     print(f"wrote {out}", file=sys.stderr)
     return 0
 

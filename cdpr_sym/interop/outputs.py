@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-import os
-import secrets
 from pathlib import Path
 
+from cdpr_sym.atomic import write_text
 from cdpr_sym.errors import InputError
 
 
@@ -32,15 +31,4 @@ def write_files(files: dict[Path, str], force: bool = False) -> list[Path]:
             raise InputError(f"out: {path} exists (use force to replace it)")
         if not path.parent.is_dir():
             raise InputError(f"out: folder {path.parent} does not exist")
-    written = []
-    for path, text in files.items():
-        tmp = path.with_name(f".{path.name}.tmp-{secrets.token_hex(4)}")
-        try:
-            tmp.write_text(text, encoding="utf-8")
-            os.replace(tmp, path)
-        except OSError as exc:
-            raise InputError(f"out: cannot write {path}: {exc.strerror}") from None
-        finally:
-            tmp.unlink(missing_ok=True)
-        written.append(path)
-    return written
+    return [write_text(path, text, "out") for path, text in files.items()]

@@ -62,6 +62,7 @@ from pathlib import Path
 from typing import Any
 
 from cdpr_sym.errors import InputError
+from cdpr_sym.messages import type_name
 from cdpr_sym.robot import RobotSpec, load_robot
 from cdpr_sym.sweep.fields import (
     REQUIRED_OPTIONS,
@@ -226,7 +227,7 @@ class _StudyValidator:
 
     def keys(self, value: Any, path: str, allowed: set[str]) -> dict:
         if not isinstance(value, dict):
-            raise self.fail(path, f"expected a table, got {_kind(value)}")
+            raise self.fail(path, f"expected a table, got {type_name(value)}")
         for key in value:
             if key not in allowed:
                 raise self.fail(
@@ -238,7 +239,7 @@ class _StudyValidator:
     def integer(self, doc: dict, key: str, default: int, low: int) -> int:
         value = doc.get(key, default)
         if isinstance(value, bool) or not isinstance(value, int):
-            raise self.fail(key, f"expected an integer, got {_kind(value)}")
+            raise self.fail(key, f"expected an integer, got {type_name(value)}")
         if value < low:
             raise self.fail(key, f"expected an integer >= {low}, got {value}")
         return value
@@ -249,10 +250,10 @@ class _StudyValidator:
             raise self.fail("task", f"missing required key (one of {', '.join(TASKS)})")
         task = doc["task"]
         if task not in TASKS:
-            raise self.fail("task", f"expected one of {', '.join(TASKS)}, got {_kind(task)}")
+            raise self.fail("task", f"expected one of {', '.join(TASKS)}, got {type_name(task)}")
         description = doc.get("description", "")
         if not isinstance(description, str):
-            raise self.fail("description", f"expected a string, got {_kind(description)}")
+            raise self.fail("description", f"expected a string, got {type_name(description)}")
         robot, robot_ref = self.robot(doc, task)
         samples = self.integer(doc, "samples", 1, 1)
         seed = self.integer(doc, "seed", 0, 0)
@@ -297,7 +298,7 @@ class _StudyValidator:
             raise self.fail("robot", "missing required key (a built-in name or a file path)")
         ref = doc["robot"]
         if not isinstance(ref, str) or not ref:
-            raise self.fail("robot", f"expected a robot name or path, got {_kind(ref)}")
+            raise self.fail("robot", f"expected a robot name or path, got {type_name(ref)}")
         candidate = Path(ref) if Path(ref).is_absolute() else self.folder / ref
         target: str | Path = candidate if candidate.is_file() else ref
         try:
@@ -313,7 +314,7 @@ class _StudyValidator:
     def value(self, f: Field, value: Any, path: str) -> Any:
         problem = f.type_error(value)
         if problem is not None:
-            raise self.fail(path, f"{problem}, got {_kind(value)}")
+            raise self.fail(path, f"{problem}, got {type_name(value)}")
         if (problem := f.domain_error(value)) is not None:
             raise self.fail(path, problem)
         if f.kind == "float":
@@ -382,12 +383,12 @@ class _StudyValidator:
             if f.kind not in ("float", "int"):
                 raise self.fail(path, f"linspace needs a numeric parameter ({f.kind} here)")
             if not isinstance(value, list) or len(value) != 3:
-                raise self.fail(path, f"expected [a, b, n], got {_kind(value)}")
+                raise self.fail(path, f"expected [a, b, n], got {type_name(value)}")
             a = self.number(value[0], f"{path}[1]")
             b = self.number(value[1], f"{path}[2]")
             n = value[2]
             if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-                raise self.fail(f"{path}[3]", f"expected an integer n >= 1, got {_kind(n)}")
+                raise self.fail(f"{path}[3]", f"expected an integer n >= 1, got {type_name(n)}")
             if n == 1 and a != b:
                 raise self.fail(path, f"n = 1 needs a = b, got {a} and {b}")
             step = (b - a) / (n - 1) if n > 1 else 0.0
@@ -400,7 +401,7 @@ class _StudyValidator:
                 points = [int(p) for p in points]
         else:
             if not isinstance(value, list) or not value:
-                raise self.fail(path, f"expected a non-empty array, got {_kind(value)}")
+                raise self.fail(path, f"expected a non-empty array, got {type_name(value)}")
             points = value
         out = []
         for k, v in enumerate(points, start=1):
@@ -414,26 +415,12 @@ class _StudyValidator:
 
     def pair(self, value: Any, path: str) -> tuple[float, float]:
         if not isinstance(value, list) or len(value) != 2:
-            raise self.fail(path, f"expected 2 numbers, got {_kind(value)}")
+            raise self.fail(path, f"expected 2 numbers, got {type_name(value)}")
         return (self.number(value[0], f"{path}[1]"), self.number(value[1], f"{path}[2]"))
 
     def number(self, value: Any, path: str) -> float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.fail(path, f"expected a number, got {_kind(value)}")
+            raise self.fail(path, f"expected a number, got {type_name(value)}")
         if not math.isfinite(value):
             raise self.fail(path, f"expected a finite number, got {value}")
         return float(value)
-
-
-def _kind(value: Any) -> str:
-    if isinstance(value, bool):
-        return "a boolean"
-    if isinstance(value, str):
-        return f"a string ({value!r})"
-    if isinstance(value, dict):
-        return "a table"
-    if isinstance(value, list):
-        return f"an array of {len(value)}"
-    if isinstance(value, (int, float)):
-        return f"a number ({value})"
-    return type(value).__name__

@@ -60,19 +60,12 @@ class Mesh:
 
     def write(self, path: str | Path) -> None:
         """Write binary STL or ASCII PLY by the file's extension, atomically."""
-        import os
-        import secrets
+        from cdpr_sym.atomic import write_bytes
 
-        dest = Path(path)
-        suffix = dest.suffix.lower()
+        suffix = Path(path).suffix.lower()
         if suffix not in FORMATS:
-            raise InputError(f"mesh: {dest}: expected a .stl or .ply file name")
-        tmp = dest.with_name(f".{dest.name}.tmp-{secrets.token_hex(4)}")
-        try:
-            tmp.write_bytes(self._stl() if suffix == ".stl" else self._ply())
-            os.replace(tmp, dest)
-        finally:
-            tmp.unlink(missing_ok=True)
+            raise InputError(f"mesh: {path}: expected a .stl or .ply file name")
+        write_bytes(path, self._stl() if suffix == ".stl" else self._ply(), "mesh")
 
     def _stl(self) -> bytes:
         tri = self.vertices[self.faces].astype(np.float32)  # (F, 3, 3)
