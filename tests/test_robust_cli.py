@@ -196,6 +196,37 @@ def test_solvability_map_against_bounded_real_lemma():
     np.testing.assert_allclose(m.boundary_rho2, 1 / (2 / m.kappa + 0.36), rtol=1e-8)
 
 
+@pytest.mark.parametrize(
+    "k1, k2, Q",
+    [(0.6, 1.6, None), (25.0, 10.0, None), (1.0, 0.1, [2, 0.3, 0.3, 1]), (1e4, 1.0, None)],
+)
+def test_solvability_map_interval_equals_every_point(k1, k2, Q):
+    """The bisection in beta with verified boundary points gives exactly the classes of
+    solving (60) at every one of the 21 x 21 points, with far fewer solves."""
+    fast = solvability_map(k1, k2, Q, n=21)
+    slow = solvability_map(k1, k2, Q, n=21, every_point=True)
+    assert (fast.method, slow.method) == ("interval", "every point")
+    assert np.array_equal(fast.classes, slow.classes), np.argwhere(fast.classes != slow.classes)
+    assert fast.solves <= 2 * 21 + 10 < slow.solves == 21 * 21
+    assert 0 < np.count_nonzero(fast.classes == 0) < 21 * 21
+
+
+def test_solvability_map_falls_back_when_a_point_contradicts_the_interval(monkeypatch):
+    """A solver whose verdict is not an interval in beta (here: solvable only for
+    |beta| > 1) is caught by the boundary checks, and every point is solved."""
+    import cdpr_sym.robust.region as region
+
+    class Verdict:
+        def __init__(self, solvable):
+            self.solvable = solvable
+
+    monkeypatch.setattr(region, "solve_riccati", lambda A, B, Q, beta: Verdict(abs(beta) > 1))
+    m = region.solvability_map(0.6, 1.6, None, n=15)
+    assert m.method == "every point"
+    K, R = np.meshgrid(m.kappa, m.rho2)
+    assert np.array_equal(m.classes > 0, np.abs(2 / K - 1 / R) > 1)
+
+
 def test_plot_option_writes_a_png(capsys, tmp_path, monkeypatch):
     import cdpr_sym.robust.region as region
 

@@ -1,9 +1,16 @@
 """Map of the (kappa, rho^2) plane: where the Riccati-like equation (60) is solvable.
 
 For fixed k1, k2 and Q, each grid point is classified by the verified Hamiltonian solve of
-:mod:`cdpr_sym.robust.riccati`; the paper's line ``2 rho^2 = kappa`` and the exact boundary
-``rho^2 = rho_min^2(kappa) = 1 / (2/kappa + s_max)`` (:mod:`cdpr_sym.robust.attenuation`) are
-drawn over it. matplotlib is imported only when plotting.
+:mod:`cdpr_sym.robust.riccati`. Solvability depends on (kappa, rho^2) only through
+``beta = 2/kappa - 1/rho^2``, and for Q > 0 the set of beta where (60) has a stabilising
+P > 0 is an interval ``(-s_max, inf)`` (a P that works for some beta works for every larger
+one: :func:`~cdpr_sym.robust.attenuation.rho2_min_bisection`). The map therefore bisects for
+the smallest solvable beta of the grid (about log2(n^2) solves), then solves and verifies every
+point next to that boundary in every column (2 n solves); the other points follow from the
+interval. When Q is not positive definite, or a verified point contradicts the interval, every
+point is solved (``RegionMap.method`` says which). The paper's line ``2 rho^2 = kappa`` and
+the exact boundary ``rho^2 = rho_min^2(kappa) = 1 / (2/kappa + s_max)``
+(:mod:`cdpr_sym.robust.attenuation`) are drawn over it. matplotlib is imported only when plotting.
 """
 
 from __future__ import annotations
@@ -16,7 +23,7 @@ import numpy as np
 
 from cdpr_sym.errors import InputError
 from cdpr_sym.robust.attenuation import rho2_min_bisection
-from cdpr_sym.robust.equation import error_dynamics, riccati_beta, weight_matrix
+from cdpr_sym.robust.equation import definiteness, error_dynamics, riccati_beta, weight_matrix
 from cdpr_sym.robust.riccati import solve_riccati
 
 __all__ = ["RegionMap", "solvability_map", "plot_region"]
@@ -40,6 +47,10 @@ class RegionMap:
         ``rho_min^2`` at each kappa (None when Q is not positive definite).
     s_max : float or None
         ``sup (1/rho^2 - 2/kappa)``, independent of kappa.
+    method : str
+        ``interval`` (bisection in beta, the boundary points verified) or ``every point``.
+    solves : int
+        Riccati solves made.
     """
 
     kappa: np.ndarray
@@ -47,6 +58,8 @@ class RegionMap:
     classes: np.ndarray
     boundary_rho2: np.ndarray | None
     s_max: float | None
+    method: str = "every point"
+    solves: int = 0
 
 
 def solvability_map(
@@ -58,8 +71,9 @@ def solvability_map(
     rho2_range: tuple[float, float] = (1e-3, 1e2),
     n: int = 121,
     progress: Callable[[float], None] | None = None,
+    every_point: bool = False,
 ) -> RegionMap:
-    """Classify a log-spaced ``n x n`` grid of (kappa, rho^2) by solving (60) at each point.
+    """Classify a log-spaced ``n x n`` grid of (kappa, rho^2) by the verified solve of (60).
 
     Parameters
     ----------
@@ -73,10 +87,19 @@ def solvability_map(
         Grid points per axis.
     progress : callable, optional
         Called with the fraction of the grid done (e.g. a progress bar).
+    every_point : bool
+        Solve (60) at every grid point instead of using the interval in beta (the module
+        docstring); the two give the same classes.
 
     Returns
     -------
     RegionMap
+
+    Examples
+    --------
+    >>> m = solvability_map(0.6, 1.6, n=11)
+    >>> m.method, bool(m.classes[-1, 0] == 2), bool(m.classes[0, -1] == 0)
+    ('interval', True, True)
     """
     A, B = error_dynamics(k1, k2)
     Qm = weight_matrix(Q)
@@ -85,18 +108,78 @@ def solvability_map(
             raise InputError(f"plot ranges must satisfy 0 < low < high, got {(lo, hi)}")
     kappa = np.geomspace(*kappa_range, n)
     rho2 = np.geomspace(*rho2_range, n)
-    classes = np.zeros((n, n), dtype=int)
-    for j, kap in enumerate(kappa):
-        for i, r2 in enumerate(rho2):
-            if solve_riccati(A, B, Qm, riccati_beta(kap, r2)).solvable:
-                classes[i, j] = SOLVABLE_CONDITION if 2 * r2 >= kap else SOLVABLE_BETA_NEGATIVE
-        if progress is not None:
-            progress((j + 1) / n)
+    K, R = np.meshgrid(kappa, rho2)
+    beta = np.vectorize(riccati_beta, otypes=[float])(K, R)
+    solvable, method, solves = None, "every point", 0
+    if not every_point and definiteness(Qm)[0]:
+        solvable, solves = _by_interval(A, B, Qm, beta, progress)
+        method = "interval"
+    if solvable is None:
+        solvable = np.zeros((n, n), dtype=bool)
+        for j in range(n):
+            for i in range(n):
+                solvable[i, j] = solve_riccati(A, B, Qm, float(beta[i, j])).solvable
+            if progress is not None:
+                progress((j + 1) / n)
+        solves, method = solves + n * n, "every point"
+    classes = np.where(
+        solvable, np.where(2 * R >= K, SOLVABLE_CONDITION, SOLVABLE_BETA_NEGATIVE), UNSOLVABLE
+    )
     rmin = rho2_min_bisection(A, B, Qm, 1.0)
     if rmin.s_max is None:
-        return RegionMap(kappa, rho2, classes, None, None)
+        return RegionMap(kappa, rho2, classes, None, None, method, solves)
     boundary = 1.0 / (2.0 / kappa + rmin.s_max)
-    return RegionMap(kappa, rho2, classes, boundary, rmin.s_max)
+    return RegionMap(kappa, rho2, classes, boundary, rmin.s_max, method, solves)
+
+
+def _by_interval(
+    A: np.ndarray,
+    B: np.ndarray,
+    Q: np.ndarray,
+    beta: np.ndarray,
+    progress: Callable[[float], None] | None,
+) -> tuple[np.ndarray | None, int]:
+    """Solvability of every grid point from the interval ``(-s_max, inf)`` of beta.
+
+    Bisects the sorted grid values of beta for the first solvable one, then verifies, in
+    every column, the last point below it and the first point at or above it. Returns
+    (None, solves) when a verified point contradicts the interval (the caller then solves
+    every point).
+    """
+    solves = 0
+
+    def ok(b: float) -> bool:
+        nonlocal solves
+        solves += 1
+        return solve_riccati(A, B, Q, float(b)).solvable
+
+    values = np.unique(beta)
+    lo, hi = 0, len(values)  # the first solvable index lies in [lo, hi]
+    if ok(values[-1]):
+        hi = len(values) - 1
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if ok(values[mid]):
+                hi = mid
+            else:
+                lo = mid + 1
+    threshold = values[hi] if hi < len(values) else np.inf
+    solvable = beta >= threshold
+    if progress is not None:
+        progress(0.5)
+    for j in range(beta.shape[1]):
+        column = beta[:, j]
+        below = np.flatnonzero(column < threshold)
+        above = np.flatnonzero(column >= threshold)
+        for idx in (
+            below[np.argmax(column[below])] if below.size else None,
+            above[np.argmin(column[above])] if above.size else None,
+        ):
+            if idx is not None and ok(column[idx]) != bool(solvable[idx, j]):
+                return None, solves
+    if progress is not None:
+        progress(1.0)
+    return solvable, solves
 
 
 def plot_region(
