@@ -62,6 +62,47 @@ class ForwardKinematicsResult:
     iterations: int
 
 
+def model_expressions(symbols: dict[str, ca.SX], **robot: Any) -> dict[str, ca.SX]:
+    """The SX expressions of the model (eqs 3-27) in the symbols q, qd, f, w_ext.
+
+    ``robot`` holds ``mass``, ``com``, ``inertia``, ``anchors``, ``attachments`` and
+    ``gravity``, as numbers (:class:`CdprModel`) or SX symbols
+    (:class:`cdpr_sym.parametric.ParametricModel`).
+    """
+    q, qd, f, w_ext = symbols["q"], symbols["qd"], symbols["f"], symbols["w_ext"]
+    vectors = kinematics.cable_vectors(q, robot["anchors"], robot["attachments"])
+    units = kinematics.unit_vectors(vectors)
+    jac = kinematics.jacobian(q, robot["attachments"], units)
+    p_mat = euler_rate_matrix(q[3:6])
+    h_mat = dynamics.twist_map(q)
+    mass_value, com, inertia = robot["mass"], robot["com"], robot["inertia"]
+    kinetic = dynamics.kinetic_energy(q, qd, mass_value, com, inertia)
+    potential = dynamics.potential_energy(q, mass_value, com, robot["gravity"])
+    mass = dynamics.mass_matrix(kinetic, qd)
+    coriolis = dynamics.coriolis_matrix(mass, q, qd)
+    coriolis_qd = coriolis @ qd
+    gravity = dynamics.gravity_vector(potential, q)
+    lengths = kinematics.lengths(vectors)
+    return {
+        "R": rotation(q[3:6]),
+        "P": p_mat,
+        "P_dot": time_derivative(p_mat, q, qd),
+        "H": h_mat,
+        "lengths": lengths,
+        "S": units,
+        "J": jac,
+        "W": -jac.T,
+        "dL_dq": ca.jacobian(lengths, q),
+        "M": mass,
+        "C": coriolis,
+        "C_qd": coriolis_qd,
+        "G": gravity,
+        "T": kinetic,
+        "V": potential,
+        "qdd": dynamics.forward_dynamics(mass, coriolis_qd, gravity, h_mat, -jac.T, f, w_ext),
+    }
+
+
 class CdprModel:
     """The symbolic model of one robot, built once into named ``casadi.Function`` objects.
 
@@ -95,36 +136,15 @@ class CdprModel:
         w_ext = ca.SX.sym("w_ext", 6)
         self.symbols = {"q": q, "qd": qd, "f": f, "w_ext": w_ext}
 
-        vectors = kinematics.cable_vectors(q, spec.anchors, spec.attachments)
-        units = kinematics.unit_vectors(vectors)
-        jac = kinematics.jacobian(q, spec.attachments, units)
-        p_mat = euler_rate_matrix(q[3:6])
-        h_mat = dynamics.twist_map(q)
-        kinetic = dynamics.kinetic_energy(q, qd, spec.mass, spec.com, spec.inertia)
-        potential = dynamics.potential_energy(q, spec.mass, spec.com, spec.gravity)
-        mass = dynamics.mass_matrix(kinetic, qd)
-        coriolis = dynamics.coriolis_matrix(mass, q, qd)
-        coriolis_qd = coriolis @ qd
-        gravity = dynamics.gravity_vector(potential, q)
-        lengths = kinematics.lengths(vectors)
-        self.expressions: dict[str, ca.SX] = {
-            "R": rotation(q[3:6]),
-            "P": p_mat,
-            "P_dot": time_derivative(p_mat, q, qd),
-            "H": h_mat,
-            "lengths": lengths,
-            "S": units,
-            "J": jac,
-            "W": -jac.T,
-            "dL_dq": ca.jacobian(lengths, q),
-            "M": mass,
-            "C": coriolis,
-            "C_qd": coriolis_qd,
-            "G": gravity,
-            "T": kinetic,
-            "V": potential,
-            "qdd": dynamics.forward_dynamics(mass, coriolis_qd, gravity, h_mat, -jac.T, f, w_ext),
-        }
+        self.expressions: dict[str, ca.SX] = model_expressions(
+            self.symbols,
+            mass=spec.mass,
+            com=spec.com,
+            inertia=spec.inertia,
+            anchors=spec.anchors,
+            attachments=spec.attachments,
+            gravity=spec.gravity,
+        )
         self.functions: dict[str, ca.Function] = {}
         for name, (inputs, outputs) in SIGNATURES.items():
             self.functions[name] = ca.Function(

@@ -18,6 +18,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from cdpr_sym.symbolic.kinematics import constant
 from cdpr_sym.symbolic.rotation import euler_rate_matrix, rotation
 
 
@@ -30,16 +31,16 @@ def kinetic_energy(q: ca.SX, qd: ca.SX, mass: float, com: np.ndarray, inertia: n
     """Kinetic energy T(q, q') of the platform (eqs 17-20 with the centre-of-mass offset)."""
     rot = rotation(q[3:6])
     omega = euler_rate_matrix(q[3:6]) @ qd[3:6]
-    rho = rot @ ca.DM(com)
+    rho = rot @ constant(com)
     v_com = qd[0:3] + ca.cross(omega, rho)
-    inertia_world = rot @ ca.DM(inertia) @ rot.T
+    inertia_world = rot @ constant(inertia) @ rot.T
     return 0.5 * mass * ca.dot(v_com, v_com) + 0.5 * ca.dot(omega, inertia_world @ omega)
 
 
 def potential_energy(q: ca.SX, mass: float, com: np.ndarray, gravity: np.ndarray) -> ca.SX:
     """Potential energy V(q) = -m g . (c + R r_c) of the platform in the gravity field."""
     rot = rotation(q[3:6])
-    return -mass * ca.dot(ca.DM(gravity), q[0:3] + rot @ ca.DM(com))
+    return -mass * ca.dot(constant(gravity), q[0:3] + rot @ constant(com))
 
 
 def mass_matrix(kinetic: ca.SX, qd: ca.SX) -> ca.SX:
