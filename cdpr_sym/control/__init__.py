@@ -1,7 +1,34 @@
 """Controllers of the closed loop: the robust neuro-adaptive controller (RNAC, paper eqs 44-59)
-and the baselines PD, computed torque (CTC) and RNAC with frozen learning, as casadi.Functions."""
+and the baselines (PD, PID, PID with feed-forward, computed torque with the nominal and, as an
+oracle, the exact model, RNAC frozen, RNAC with one constant neuron), as casadi.Functions.
 
-from cdpr_sym.control.laws import CONTROLLERS, ControlLaw, build_law, linear_gains
-from cdpr_sym.control.rnac import RNAC, RNACGains
+The names and labels (:mod:`cdpr_sym.control.catalog`) load at once without CasADi; the laws
+load on first attribute access (PEP 562).
+"""
 
-__all__ = ["RNAC", "RNACGains", "CONTROLLERS", "ControlLaw", "build_law", "linear_gains"]
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+from cdpr_sym.control.catalog import CONTROLLERS, ControllerInfo, LawOptions
+
+_LAZY = {
+    "ControlLaw": "cdpr_sym.control.laws",
+    "build_law": "cdpr_sym.control.laws",
+    "linear_gains": "cdpr_sym.control.laws",
+    "RNAC": "cdpr_sym.control.rnac",
+    "RNACGains": "cdpr_sym.control.rnac",
+}
+
+__all__ = ["CONTROLLERS", "ControllerInfo", "LawOptions", *_LAZY]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'cdpr_sym.control' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

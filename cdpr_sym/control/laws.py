@@ -5,39 +5,57 @@ w_c = H^-T Q_cmd (DESIGN.md), and the wrench matrix W at the measured pose:
 
     (q, qd, q_ref, qd_ref, qdd_ref, theta, dt) -> (w_c, W, theta_next)
 
-with theta the RNAC network's parameters (carried through unchanged by the other laws).
+with theta the law's state carried from one period to the next: the RNAC network's
+parameters, the PID's integral of e, then the sensing state (delay buffer, velocity filter:
+:mod:`cdpr_sym.control.measurement`). M^, C^, G^ are the controller's nominal model (possibly
+wrong: ``simulate --mismatch``); M, C, G the exact one. The laws (:data:`CONTROLLERS`):
 
-- ``rnac``: the RNAC acceleration u (eqs 51-59) through the controller's nominal model,
+- ``rnac``: the RNAC acceleration u (eqs 51-59) through the nominal model,
   Q_cmd = M^(q) u + C^(q, q') q' + G^(q) (the paper's "inaccurate model"), or Q_cmd = M_nom u
   with a constant diagonal M_nom when ``model="none"``;
 - ``rnac-frozen``: the same with all learning rates 0 (what the adaptation adds);
+- ``rnac-const``: the same with one constant neuron, Phi = 1: the network is then a pure
+  integrator, -f^ = eta1 int (p21 e + p22 e') (what the network adds beyond integral action);
 - ``pd``: joint-space PD with gravity compensation from the nominal model (the paper's
   ref [9]), Q_cmd = diag(M^(home)) (k_p e + k_d e') + G^(q);
-- ``ctc``: computed torque with the exact model, Q_cmd = M (q_m'' + k_d e' + k_p e) + C q' + G.
+- ``pid``: the PD plus integral action, Q_cmd = diag(M^(home)) (k_p e + k_d e' + k_i z) + G^(q),
+  z = int e (explicit Euler, z_{k+1} = z_k + dt e_k; no anti-windup);
+- ``pid-ff``: the PID through the nominal computed torque (feed-forward of q_m'' and of the
+  model), Q_cmd = M^(q) (q_m'' + k_p e + k_d e' + k_i z) + C^ q' + G^;
+- ``ctc``: computed torque with the nominal model, Q_cmd = M^ (q_m'' + k_d e' + k_p e) + C^ q'
+  + G^ (the fair computed torque);
+- ``ctc-exact``: the same with the exact model, an oracle (no real controller knows it).
 
-PD and CTC use the RNAC's fixed linear feedback, k_p = k1 + p_21/kappa and
-k_d = k2 + p_22/kappa (u_CP's gains plus u_R's), so that the comparison isolates what the
-network and the model add.
+The gains come from one rule for all (:class:`~cdpr_sym.control.catalog.LawOptions` ``gains``,
+derived in :mod:`cdpr_sym.control.tuning`): with ``paper`` the PD-type laws use the RNAC's
+fixed linear feedback, k_p = k1 + p21/kappa and k_d = k2 + p22/kappa (u_CP's gains plus
+u_R's), and the PID-type laws the RNAC linearised at e = 0 (the same closed-loop poles); with
+``tuned`` every law places its error poles at -omega.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
+from cdpr_sym.control.catalog import CONTROLLERS, LawOptions
+from cdpr_sym.control.measurement import sensing_theta0, with_sensing
 from cdpr_sym.control.rnac import RNAC, RNACGains
+from cdpr_sym.control.tuning import PidGains, preset_gains
 from cdpr_sym.model import CdprModel
 
-CONTROLLERS = ["rnac", "pd", "ctc", "rnac-frozen"]
+__all__ = ["CONTROLLERS", "LAW_INPUTS", "LAW_OUTPUTS", "ControlLaw", "build_law", "linear_gains"]
+
 LAW_INPUTS = ["q", "qd", "q_ref", "qd_ref", "qdd_ref", "theta", "dt"]
 LAW_OUTPUTS = ["w_c", "W", "theta_next"]
 
 
 @dataclass
 class ControlLaw:
-    """A control law: its Function and the initial network parameters.
+    """A control law: its Function, its initial state and the gains it was built with.
 
     Attributes
     ----------
@@ -46,15 +64,44 @@ class ControlLaw:
     function : casadi.Function
         ``(q, qd, q_ref, qd_ref, qdd_ref, theta, dt) -> (w_c, W, theta_next)``.
     theta0 : numpy.ndarray
-        Initial network parameters (RNAC) or a one-element placeholder.
+        Initial state: the network parameters (RNAC), the integral (PID) or a one-element
+        placeholder, then the sensing state.
     rnac : RNAC or None
         The RNAC behind the law, for its parameter layout.
+    gains : RNACGains or None
+        The RNAC design in force (the ``tuned`` preset replaces k1 and k2).
+    P : numpy.ndarray or None
+        The solution of eq (60) for ``gains``.
+    linear : PidGains or None
+        The law's fixed linear feedback (k_p, k_d, k_i) per loop.
+    options : LawOptions
+        The options the law was built with.
+    centre_offset : numpy.ndarray or None
+        The offset of the initial centres (``rbf_input="state"``).
     """
 
     name: str
     function: ca.Function
     theta0: np.ndarray
     rnac: RNAC | None = None
+    gains: RNACGains | None = None
+    P: np.ndarray | None = None
+    linear: PidGains | None = None
+    options: LawOptions = dataclasses.field(default_factory=LawOptions)
+    centre_offset: np.ndarray | None = None
+
+    @property
+    def neurons(self) -> int:
+        """Neurons per loop of the law's network (0 without one)."""
+        return self.rnac.gains.neurons if self.rnac is not None else 0
+
+    def initial_theta(self, seed: int) -> np.ndarray:
+        """theta0 with the network's initial weights drawn from ``seed`` (the Function does not
+        depend on them); the rest of the state as in :attr:`theta0`."""
+        if self.rnac is None:
+            return self.theta0.copy()
+        net = self.rnac.initial_theta(self.centre_offset, seed)
+        return np.concatenate([net, self.theta0[net.size :]])
 
 
 def linear_gains(gains: RNACGains, P: np.ndarray) -> tuple[float, float]:
@@ -85,19 +132,20 @@ def build_law(
     model: str = "nominal",
     rbf_input: str = "error",
     seed: int = 0,
+    options: LawOptions | None = None,
 ) -> ControlLaw:
     """The control law ``name`` for a robot.
 
     Parameters
     ----------
     name : str
-        ``rnac``, ``rnac-frozen``, ``pd`` or ``ctc``.
+        One of :data:`CONTROLLERS` (module docstring).
     nominal : CdprModel
         The controller's model (possibly wrong: see ``simulate --mismatch``).
     exact : CdprModel
-        The true model (used by ``ctc`` only).
+        The true model (used by the oracle ``ctc-exact`` only).
     gains : RNACGains
-        Design values.
+        Design values (the ``paper`` preset's; ``tuned`` replaces k1 and k2).
     P : numpy.ndarray
         Solution of eq (60) for those gains.
     model : {"nominal", "none"}
@@ -106,6 +154,9 @@ def build_law(
         The network's input: the error (eq 53) or [q_j, q_j'].
     seed : int
         Seed of the initial weights.
+    options : LawOptions, optional
+        Gain preset, sensing (velocity source, delay) and network options (default: the
+        paper's gains, exact velocity, no delay, unscaled input, small initial weights).
     """
     if name not in CONTROLLERS:
         raise ValueError(f"unknown controller {name!r} (expected one of {', '.join(CONTROLLERS)})")
@@ -113,43 +164,62 @@ def build_law(
         raise ValueError(f"rbf_input must be 'error' or 'state', got {rbf_input!r}")
     if model not in ("nominal", "none"):
         raise ValueError(f"model must be 'nominal' or 'none', got {model!r}")
+    options = options or LawOptions()
+    kind = CONTROLLERS[name].kind
+    gains = dataclasses.replace(
+        gains, input_scale=options.rbf_scale, initial_weights=options.rbf_init
+    )
+    gains, P, linear = preset_gains(kind, options.gains, options.bandwidth, gains, P)
     home = nominal.spec.home
     q, qd = ca.SX.sym("q", 6), ca.SX.sym("qd", 6)
     q_ref, qd_ref, qdd_ref = ca.SX.sym("q_ref", 6), ca.SX.sym("qd_ref", 6), ca.SX.sym("qdd_ref", 6)
     dt = ca.SX.sym("dt")
     nom = _terms(nominal, q, qd)
     mass_diag = ca.DM(np.diag(nominal.mass_matrix(home)))
-    kp, kd = linear_gains(gains, P)
-    rnac = None
-    if name in ("rnac", "rnac-frozen"):
+    e, e_d = q_ref - q, qd_ref - qd
+    rnac, offset = None, None
+    if kind == "rnac":
         law_gains = gains.frozen() if name == "rnac-frozen" else gains
+        if name == "rnac-const":
+            law_gains = dataclasses.replace(law_gains, neurons=1, constant=True)
         offset = np.stack([home, np.zeros(6)], axis=1) if rbf_input == "state" else None
         rnac = RNAC(P, law_gains, loops=6, centre_offset=offset, seed=seed)
         theta = ca.SX.sym("theta", rnac.theta.size)
-        e = ca.horzcat(q_ref - q, qd_ref - qd).T
-        x = e if rbf_input == "error" else ca.horzcat(q, qd).T
-        u, theta_next, _ = rnac.step_function(e, x, qdd_ref, theta, dt)
+        err = ca.horzcat(e, e_d).T
+        x = err if rbf_input == "error" else ca.horzcat(q, qd).T
+        u, theta_next, _ = rnac.step_function(err, x, qdd_ref, theta, dt)
         if model == "none":
             force = mass_diag * u
         else:
             force = nom["M"] @ u + nom["C_qd"] + nom["G"]
         theta0 = rnac.theta
+    elif kind == "pid":
+        theta = ca.SX.sym("z", 6)  # the integral of e
+        theta_next = theta + dt * e
+        theta0 = np.zeros(6)
+        v = linear.kp * e + linear.kd * e_d + linear.ki * theta
+        if name == "pid":
+            force = mass_diag * v + nom["G"]
+        else:
+            force = nom["M"] @ (qdd_ref + v) + nom["C_qd"] + nom["G"]
     else:
         theta = ca.SX.sym("theta", 1)
         theta_next = theta
         theta0 = np.zeros(1)
+        v = linear.kp * e + linear.kd * e_d
         if name == "pd":
-            force = mass_diag * (kp * (q_ref - q) + kd * (qd_ref - qd)) + nom["G"]
+            force = mass_diag * v + nom["G"]
         else:
-            ex = _terms(exact, q, qd)
-            u = qdd_ref + kd * (qd_ref - qd) + kp * (q_ref - q)
-            force = ex["M"] @ u + ex["C_qd"] + ex["G"]
-    function = ca.Function(
-        f"law_{name.replace('-', '_')}",
-        [q, qd, q_ref, qd_ref, qdd_ref, theta, dt],
-        [nom["H_inv_T"] @ force, nom["W"], theta_next],
-        LAW_INPUTS,
-        LAW_OUTPUTS,
-        {"cse": True},
-    )
-    return ControlLaw(name, function, theta0, rnac)
+            terms = _terms(exact, q, qd) if name == "ctc-exact" else nom
+            force = terms["M"] @ (qdd_ref + v) + terms["C_qd"] + terms["G"]
+    fname = f"law_{name.replace('-', '_')}"
+    inputs = [q, qd, q_ref, qd_ref, qdd_ref, theta, dt]
+    outputs = [nom["H_inv_T"] @ force, nom["W"], theta_next]
+    if options.velocity != "exact" or options.delay:
+        core = ca.Function(fname + "_core", inputs, outputs)
+        inputs, outputs = with_sensing(
+            core, theta0.size, options.velocity, options.velocity_tau, options.delay
+        )
+        theta0 = np.concatenate([theta0, sensing_theta0(home, options.velocity, options.delay)])
+    function = ca.Function(fname, inputs, outputs, LAW_INPUTS, LAW_OUTPUTS, {"cse": True})
+    return ControlLaw(name, function, theta0, rnac, gains, P, linear, options, offset)

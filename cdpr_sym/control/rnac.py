@@ -3,7 +3,8 @@
 Each controlled coordinate j of q is a SISO loop with plant phi'' = f(phi, phi') + u:
 
 - tracking error e_j = [q_m,j - q_j, q_m,j' - q_j'] (eq 44);
-- RBF estimate f^_j = w_j^T Phi(x_j; m_j, s_j), x_j = e_j (eq 53) or [q_j, q_j'];
+- RBF estimate f^_j = w_j^T Phi(x_j; m_j, s_j), x_j = e_j (eq 53) or [q_j, q_j'], each entry
+  divided by its scale (``RNACGains.input_scale``: the paper's network sees the raw error);
 - u_j = -f^_j + q_m,j'' + k2 e_j' + k1 e_j + u_R,j (eqs 51-52), u_R,j = (1/kappa) B_m^T P e_j
   (eq 59), with P the stabilising solution of eq (60) (:mod:`cdpr_sym.robust`);
 - adaptive laws (56)-(58): w' = -eta1 (e^T P B_m) Phi, m' = -eta2 (e^T P B_m) A w,
@@ -44,8 +45,18 @@ class RNACGains:
     neurons : int
         Hidden neurons l per loop.
     centre_span : float
-        The initial centres are spread evenly over [-span, span] in each input (the paper
-        gives no initial centres); the initial inverse widths are 1 / (their spacing).
+        The initial centres are spread evenly over [-span, span] in each (scaled) input (the
+        paper gives no initial centres); the initial inverse widths are 1 / (their spacing).
+    input_scale : tuple of float
+        (s_e, s_e'): the network's input is [x_1 / s_e, x_2 / s_e'], so that the centres on
+        [-span, span] cover the errors |e| <= span s_e, |e'| <= span s_e'. Default (1, 1): the
+        paper's unscaled error.
+    initial_weights : {"small", "paper"}
+        Normal with standard deviation 1e-3, or uniform in [-1, 1] (the paper's), seeded.
+    constant : bool
+        Every neuron constant, Phi = 1 (centres 0, inverse widths 0, so that A = B = 0 and the
+        centre and width laws 57-58 stand still): the network is a pure integrator of
+        e^T P B_m with gain eta1 per neuron (``rnac-const``).
     """
 
     k1: float = 0.6
@@ -58,6 +69,9 @@ class RNACGains:
     eta3: float = 20.0
     neurons: int = 7
     centre_span: float = 1.0
+    input_scale: tuple[float, float] = (1.0, 1.0)
+    initial_weights: str = "small"
+    constant: bool = False
 
     def frozen(self) -> RNACGains:
         """The same design with all learning rates 0 (``rnac-frozen``)."""
@@ -111,16 +125,29 @@ class RNAC:
     # -- parameters ---------------------------------------------------------------------
 
     def initial_theta(self, centre_offset: np.ndarray | None, seed: int) -> np.ndarray:
-        """Initial [w; m; s]: centres on an even grid over [-span, span] (plus the offset),
-        inverse widths 1/spacing, weights small and seeded."""
+        """Initial [w; m; s]: centres on an even grid over [-span, span] (plus the offset, in
+        scaled units), inverse widths 1/spacing (0 for constant neurons), weights seeded
+        (``RNACGains.initial_weights``)."""
         g, loops, n, nl = self.gains, self.loops, RBF_INPUTS, self.gains.neurons
         grid = np.linspace(-g.centre_span, g.centre_span, nl)
         centres = np.tile(np.repeat(grid, n), (loops, 1))  # (loops, n l), neuron by neuron
         if centre_offset is not None:
-            centres += np.tile(np.asarray(centre_offset, dtype=float), (1, nl))
+            offset = np.asarray(centre_offset, dtype=float) / np.asarray(g.input_scale)
+            centres += np.tile(offset, (1, nl))
         spacing = 2.0 * g.centre_span / max(nl - 1, 1)
         inv_widths = np.full((loops, n * nl), 1.0 / spacing)
-        weights = np.random.default_rng(seed).normal(scale=1e-3, size=(loops, nl))
+        if g.constant:
+            centres[...] = 0.0
+            inv_widths[...] = 0.0
+        rng = np.random.default_rng(seed)
+        if g.initial_weights == "paper":
+            weights = rng.uniform(-1.0, 1.0, size=(loops, nl))
+        elif g.initial_weights == "small":
+            weights = rng.normal(scale=1e-3, size=(loops, nl))
+        else:
+            raise ValueError(
+                f"initial_weights must be 'small' or 'paper', got {g.initial_weights!r}"
+            )
         return np.concatenate([weights.ravel(), centres.ravel(), inv_widths.ravel()])
 
     def split(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -151,10 +178,11 @@ class RNAC:
         m_all = ca.reshape(theta[nw : nw + nm], n * nl, loops)
         s_all = ca.reshape(theta[nw + nm :], n * nl, loops)
         pb = ca.DM(self.P[1, :]).T  # B_m^T P
+        scale = ca.DM(np.asarray(g.input_scale, dtype=float))
         u, f_hat, w_next, m_next, s_next = [], [], [], [], []
         for j in range(loops):
             ej = e[:, j]
-            y, phi, a, b = rbf(x[:, j], m_all[:, j], s_all[:, j], w_all[:, j])
+            y, phi, a, b = rbf(x[:, j] / scale, m_all[:, j], s_all[:, j], w_all[:, j])
             epb = pb @ ej  # e^T P B_m (P symmetric)
             u.append(-y + qdd_ref[j] + g.k2 * ej[1] + g.k1 * ej[0] + epb / g.kappa)
             f_hat.append(y)

@@ -44,6 +44,8 @@ __all__ = [
     "bandwidth_gains",
     "rnac_gains_for_bandwidth",
     "closed_loop_poles",
+    "design_P",
+    "preset_gains",
 ]
 
 
@@ -74,6 +76,8 @@ def phi0_norm2(gains: RNACGains, centre_offset: np.ndarray | None = None) -> flo
     ``centre_offset`` row to evaluate at the offset (the network then sees the home pose).
     """
     nl = gains.neurons
+    if gains.constant:
+        return float(nl)  # every Phi_k = 1
     grid = np.linspace(-gains.centre_span, gains.centre_span, nl)
     spacing = 2.0 * gains.centre_span / max(nl - 1, 1)
     offset = np.zeros(RBF_INPUTS) if centre_offset is None else np.asarray(centre_offset)
@@ -143,3 +147,58 @@ def rnac_gains_for_bandwidth(omega: float, base: RNACGains | None = None) -> RNA
         k = k + step
         k = np.maximum(k, 1e-9)  # keep A_m's gains positive
     raise NoSolution(f"equal-bandwidth RNAC: Newton did not converge for omega = {omega:g}")
+
+
+def design_P(gains: RNACGains) -> np.ndarray:
+    """P of eq (60) for ``gains``; :class:`~cdpr_sym.errors.InputError` when the design does
+    not pass the H-infinity check (the reasons named)."""
+    from cdpr_sym.robust import check_design
+
+    design = check_design(
+        gains.k1, gains.k2, gains.kappa, gains.rho2, gains.Q, lmi=False, rho_min=False
+    )
+    if not design.holds:
+        raise InputError(
+            f"the RNAC design k1 = {gains.k1:.6g}, k2 = {gains.k2:.6g} is rejected: "
+            + "; ".join(design.reasons)
+        )
+    return design.P
+
+
+def preset_gains(
+    kind: str, preset: str, omega: float, gains: RNACGains, P: np.ndarray
+) -> tuple[RNACGains, np.ndarray, PidGains]:
+    """The gains a law of ``kind`` gets under ``preset`` (module docstring).
+
+    Parameters
+    ----------
+    kind : {"rnac", "pd", "pid"}
+        The law's family (:class:`cdpr_sym.control.catalog.ControllerInfo`).
+    preset : {"paper", "tuned"}
+        ``paper``: the given design; ``tuned``: every error pole at -omega.
+    omega : float
+        Bandwidth of ``tuned`` [rad/s].
+    gains : RNACGains
+        The given design (the paper's by default).
+    P : numpy.ndarray
+        Eq (60)'s solution for ``gains``.
+
+    Returns
+    -------
+    (RNACGains, numpy.ndarray, PidGains)
+        The RNAC design in force and its P (replaced for the RNAC under ``tuned``), and the
+        law's fixed linear feedback per loop: the RNAC's linear part for kinds ``rnac`` and
+        ``pd``, the PID of the rule for ``pid``.
+    """
+    P = np.asarray(P, dtype=float)
+    if preset == "tuned":
+        if kind == "rnac":
+            gains = rnac_gains_for_bandwidth(omega, gains)
+            P = design_P(gains)
+        elif kind in ("pd", "pid"):
+            return gains, P, bandwidth_gains(omega, integral=kind == "pid")
+    elif preset != "paper":
+        raise InputError(f"gains: expected 'paper' or 'tuned', got {preset!r}")
+    if kind == "pid":
+        return gains, P, rnac_equivalent_pid(gains, P)
+    return gains, P, PidGains(gains.k1 + P[1, 0] / gains.kappa, gains.k2 + P[1, 1] / gains.kappa)

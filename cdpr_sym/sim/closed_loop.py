@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cdpr_sym.control import CONTROLLERS, RNACGains, build_law
+from cdpr_sym.control import CONTROLLERS, LawOptions, RNACGains, build_law
 from cdpr_sym.errors import InputError, NoSolution
 from cdpr_sym.model import CdprModel
 from cdpr_sym.robot import RobotSpec
@@ -154,6 +154,7 @@ def simulate(
     exact_model: CdprModel | None = None,
     tension_backend: str = "auto",
     loop: str = "python",
+    law_options: LawOptions | None = None,
 ) -> SimulationResult:
     """Run one closed-loop simulation.
 
@@ -162,7 +163,7 @@ def simulate(
     spec : RobotSpec
         The true robot (the plant).
     controller : str
-        ``rnac``, ``pd``, ``ctc`` or ``rnac-frozen``.
+        One of :data:`cdpr_sym.control.CONTROLLERS`.
     scenario : Scenario
         The reference trajectory.
     P : numpy.ndarray
@@ -195,6 +196,9 @@ def simulate(
     loop : {"python", "c"}
         Run the loop in Python (casadi Function buffers + the C tension solver) or as one
         generated C function (:mod:`cdpr_sym.sim.compiled`, compiled once and cached).
+    law_options : LawOptions, optional
+        Gain preset, velocity source, delay and network options of the law
+        (:class:`cdpr_sym.control.LawOptions`; default: the paper's gains, exact q', no delay).
     """
     check_scale(spec)  # limits double precision cannot resolve: refused (InputError)
     gains = gains or RNACGains()
@@ -205,8 +209,9 @@ def simulate(
     exact = exact_model or CdprModel(spec)
     nominal = CdprModel(nominal_spec(spec, mismatch)) if mismatch else exact
     law = build_law(
-        controller, nominal, exact, gains, P, model=model, rbf_input=rbf_input, seed=seed
-    )
+        controller, nominal, exact, gains, P, model=model, rbf_input=rbf_input, seed=seed,
+        options=law_options,
+    )  # fmt: skip
     plant_step = Plant(exact, winch=winch).step_function
     noise_q = measurement_noise(steps, noise, seed)
     options = {
@@ -217,6 +222,7 @@ def simulate(
         "model": model,
         "rbf_input": rbf_input,
         "loop": loop,
+        **law.options.as_dict(),
     }
     if loop == "c":
         return _simulate_compiled(
@@ -228,7 +234,7 @@ def simulate(
             steps,
             dt,
             noise_q,
-            gains.neurons,
+            law.neurons,
             options,
             progress,
         )
@@ -243,8 +249,8 @@ def simulate(
     q_log = np.empty((steps + 1, 6))
     f_log = np.empty((steps, m))
     sat_log = np.zeros(steps, dtype=bool)
-    w_log = np.empty((steps, 6, gains.neurons)) if law.rnac is not None else None
-    n_weights = 6 * gains.neurons
+    w_log = np.empty((steps, 6, law.neurons)) if law.rnac is not None else None
+    n_weights = 6 * law.neurons
 
     c_q, c_qd, c_ref, c_refd, c_refdd, c_theta, c_dt = ctrl.inputs
     c_wrench, c_w, c_theta_next = ctrl.outputs
