@@ -14,6 +14,7 @@ from cdpr_sym.cli.common import (
     positive_int,
     print_json,
 )
+from cdpr_sym.control.catalog import CONTROLLERS, GAIN_PRESETS, RBF_INITS, VELOCITY_SOURCES
 
 #: Largest RBF network per coordinate (the paper's has 7 neurons).
 MAX_NEURONS = 1000
@@ -36,9 +37,8 @@ def log_bytes(steps: float, cables: int, neurons: int) -> float:
     return steps * (8.0 * (1 + 6 * 6 + cables + 6 * neurons) + 1)
 
 
-# Literal copies of cdpr_sym.control.CONTROLLERS and cdpr_sym.sim.scenarios.SCENARIOS, so that
-# building the parser imports no casadi (tests/test_simulate.py keeps them equal).
-CONTROLLERS = ["rnac", "pd", "ctc", "rnac-frozen"]
+# A literal copy of cdpr_sym.sim.scenarios.SCENARIOS, so that building the parser imports no
+# casadi (tests/test_simulate.py keeps them equal); the controllers' catalog imports none.
 SCENARIOS = ["step-x", "step-y", "step-z", "step-theta", "step-phi", "step-psi", "track-xy"]
 
 
@@ -54,16 +54,29 @@ def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``simulate`` subcommand."""
     p = sub.add_parser(
         "simulate",
-        help="closed-loop simulation: RNAC, PD, CTC or RNAC-frozen on a scenario",
+        help="closed-loop simulation: the RNAC or a baseline controller on a scenario",
         description=(
             "Simulate the closed loop: the controller's wrench, tensions within [fmin, fmax] "
             "(the closest feasible ones when none exist: a saturated step) and the robot's "
             "true dynamics integrated by RK4 at the control period. The RNAC's design "
-            "(k1, k2, kappa, rho^2, Q) must pass the H-infinity check of `cdpr-sym hinf`."
+            "(k1, k2, kappa, rho^2, Q) must pass the H-infinity check of `cdpr-sym hinf`. "
+            "Controllers: "
+            + "; ".join(f"{name}: {info.description}" for name, info in CONTROLLERS.items())
+            + ". Gains (--gains): 'paper' gives every law the paper's soft design (PD-type laws "
+            "the RNAC's linear part k_p = k1 + p21/kappa, k_d = k2 + p22/kappa; pid and pid-ff "
+            "the RNAC linearised at e = 0, with the same closed-loop poles); 'tuned' places "
+            "every law's error poles at -omega (--bandwidth): a double pole for pd, ctc and "
+            "ctc-exact, a triple pole for pid and pid-ff, and the RNAC's k1, k2 solved so that "
+            "its linear part is the PD's."
         ),
     )
     add_robot_argument(p)
-    p.add_argument("--controller", choices=CONTROLLERS, default="rnac", help="default: rnac")
+    p.add_argument(
+        "--controller",
+        choices=list(CONTROLLERS),
+        default="rnac",
+        help="default: rnac (ctc-exact is an oracle: it knows the exact model)",
+    )
     src = p.add_mutually_exclusive_group()
     src.add_argument(
         "--scenario",
@@ -128,6 +141,56 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="initial centres over [-span, span] per input (default 1)",
     )
     p.add_argument(
+        "--gains",
+        choices=GAIN_PRESETS,
+        default="paper",
+        help="gain preset for every controller: the paper's soft design (default) or all "
+        "error poles at -omega (tuned)",
+    )
+    p.add_argument(
+        "--bandwidth",
+        type=positive_float,
+        default=10.0,
+        metavar="OMEGA",
+        help="omega of --gains tuned [rad/s] (default 10)",
+    )
+    p.add_argument(
+        "--velocity",
+        choices=VELOCITY_SOURCES,
+        default="exact",
+        help="q' of the plant (exact, default) or the filtered backward difference of the "
+        "measured q",
+    )
+    p.add_argument(
+        "--velocity-tau",
+        type=non_negative_float,
+        default=0.005,
+        metavar="TAU",
+        help="time constant of the velocity filter [s] (default 0.005)",
+    )
+    p.add_argument(
+        "--delay",
+        type=non_negative_int,
+        default=0,
+        metavar="N",
+        help="the measurement reaches the controller N control periods late (default 0)",
+    )
+    g.add_argument(
+        "--rbf-scale",
+        type=positive_float,
+        nargs=2,
+        metavar=("SE", "SED"),
+        default=(1.0, 1.0),
+        help="the network sees [e / SE, e' / SED] (default 1 1: the paper's raw error); "
+        "set them to the error's operating range so that the centres cover it",
+    )
+    g.add_argument(
+        "--rbf-init",
+        choices=RBF_INITS,
+        default="small",
+        help="initial weights: normal, std 1e-3 (small, default) or uniform in [-1, 1] (paper)",
+    )
+    p.add_argument(
         "--loop",
         choices=["python", "c"],
         default="python",
@@ -146,7 +209,7 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from cdpr_sym.cli.common import ProgressBar
-    from cdpr_sym.control import RNACGains
+    from cdpr_sym.control import LawOptions, RNACGains
     from cdpr_sym.errors import InputError
     from cdpr_sym.memory import check_memory
     from cdpr_sym.robot import load_robot
@@ -218,6 +281,15 @@ def run(args: argparse.Namespace) -> int:
         rbf_input=args.rbf_input,
         progress=progress,
         loop=args.loop,
+        law_options=LawOptions(
+            gains=args.gains,
+            bandwidth=args.bandwidth,
+            velocity=args.velocity,
+            velocity_tau=args.velocity_tau,
+            delay=args.delay,
+            rbf_scale=tuple(args.rbf_scale),
+            rbf_init=args.rbf_init,
+        ),
     )
     summary = result.summary()
     files = []
