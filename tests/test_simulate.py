@@ -151,7 +151,7 @@ def test_ctc_with_the_exact_model_converges_to_linear_error_dynamics() -> None:
     a = np.array([[0.0, 1.0], [-kp, -kd]])
     deviation = {}
     for dt in (1e-3, 2.5e-4):
-        res = run("ipanema1", "ctc", "step-x", duration=3.0, dt=dt)
+        res = run("ipanema1", "ctc-exact", "step-x", duration=3.0, dt=dt)
         stride = int(round(0.1 / dt))
         expected = np.array([(expm(a * t) @ [0.05, 0.0])[0] for t in res.t[::stride]])
         deviation[dt] = np.abs(res.errors[::stride, 0] - expected).max()
@@ -298,5 +298,5 @@ def test_cli_choices_match_the_package() -> None:
     from cdpr_sym.control import CONTROLLERS
     from cdpr_sym.sim.scenarios import SCENARIOS
 
-    assert simulate_cmd.CONTROLLERS == CONTROLLERS
+    assert simulate_cmd.CONTROLLERS is CONTROLLERS
     assert simulate_cmd.SCENARIOS == SCENARIOS

@@ -18,6 +18,7 @@ Every law's fixed linear feedback comes from one rule for all, the ``gains`` pre
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -166,6 +167,15 @@ class LawOptions:
             raise InputError(f"rbf_scale: expected two finite numbers > 0, got {self.rbf_scale!r}")
         object.__setattr__(self, "rbf_scale", scale)
         object.__setattr__(self, "delay", int(self.delay))
+
+    @classmethod
+    def from_mapping(cls, values: dict) -> LawOptions:
+        """The options named in ``values`` (e.g. a study's run options); others default."""
+        names = [f.name for f in dataclasses.fields(cls)]
+        picked = {k: values[k] for k in names if values.get(k) is not None}
+        if "rbf_scale" in picked:
+            picked["rbf_scale"] = tuple(picked["rbf_scale"])
+        return cls(**picked)
 
     def as_dict(self) -> dict:
         """The options as plain values (for JSON and logs)."""

@@ -12,6 +12,8 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+from cdpr_sym.control.catalog import CONTROLLERS, GAIN_PRESETS, RBF_INITS, VELOCITY_SOURCES
+
 __all__ = [
     "Field",
     "POSE_FIELDS",
@@ -119,7 +121,7 @@ _DESIGN = (
 )
 
 SIMULATE_OPTIONS = (
-    Field("controller", "str", "rnac", choices=("rnac", "pd", "ctc", "rnac-frozen")),
+    Field("controller", "str", "rnac", choices=tuple(CONTROLLERS)),
     Field(
         "scenario",
         "str",
@@ -138,6 +140,13 @@ SIMULATE_OPTIONS = (
     _f("eta", 20.0, 0.0, False, "learning rates eta1 = eta2 = eta3"),
     Field("neurons", "int", 7, 1.0, help="RBF neurons per loop"),
     _f("centre_span", 1.0, 0.0, True, "initial centres over [-span, span]"),
+    Field("gains", "str", "paper", choices=GAIN_PRESETS, help="gain preset of every law"),
+    _f("bandwidth", 10.0, 0.0, True, "omega of gains = 'tuned' [rad/s]"),
+    Field("velocity", "str", "exact", choices=VELOCITY_SOURCES, help="source of q'"),
+    _f("velocity_tau", 0.005, 0.0, False, "time constant of the velocity filter [s]"),
+    Field("delay", "int", 0, 0.0, help="control periods of measurement delay"),
+    Field("rbf_scale", "vector", [1.0, 1.0], size=2, help="network input scales of e and e'"),
+    Field("rbf_init", "str", "small", choices=RBF_INITS, help="initial weights"),
     Field("loop", "str", "python", choices=("python", "c")),
 )
 

@@ -40,7 +40,7 @@ def _hashable(value: Any) -> Any:
 
 def _law(plant: RobotSpec, base: RobotSpec, opts: dict, gains: Any, P: np.ndarray, cached):
     """(key, exact model, law with the weights of seed 0, plant step) from the cache."""
-    from cdpr_sym.control import build_law
+    from cdpr_sym.control import LawOptions, build_law
     from cdpr_sym.model import CdprModel
     from cdpr_sym.sim.closed_loop import nominal_spec
     from cdpr_sym.sim.plant import Plant
@@ -56,6 +56,7 @@ def _law(plant: RobotSpec, base: RobotSpec, opts: dict, gains: Any, P: np.ndarra
         _hashable(P),
         opts["model"],
         opts["rbf_input"],
+        _hashable(LawOptions.from_mapping(opts).as_dict()),
     )
     law = cached(
         ("law", *key),
@@ -68,6 +69,7 @@ def _law(plant: RobotSpec, base: RobotSpec, opts: dict, gains: Any, P: np.ndarra
             model=opts["model"],
             rbf_input=opts["rbf_input"],
             seed=0,
+            options=LawOptions.from_mapping(opts),
         ),
     )
     step = cached(
@@ -81,8 +83,7 @@ def _seeded(law: Any, home: np.ndarray, rbf_input: str, seed: int) -> Any:
     """The law with the initial weights of ``seed`` (the Function does not depend on it)."""
     if law.rnac is None:
         return law
-    offset = np.stack([home, np.zeros(6)], axis=1) if rbf_input == "state" else None
-    return dataclasses.replace(law, theta0=law.rnac.initial_theta(offset, seed))
+    return dataclasses.replace(law, theta0=law.initial_theta(seed))
 
 
 def simulate_run(
@@ -130,7 +131,7 @@ def simulate_run(
         base_loop = cached(("loop-c", *key, opts["winch"]), lambda: CompiledLoop(plant, law, step))
         loop = copy.copy(base_loop)
         loop.law = law
-        return _run_c(plant, opts, scenario, loop, steps, dt, noise_q, gains.neurons)
+        return _run_c(plant, opts, scenario, loop, steps, dt, noise_q, law.neurons)
     from cdpr_sym.sim.tension_stage import TensionStage
 
     tension = cached(
@@ -195,8 +196,8 @@ def _run_python(plant, opts, scenario, law, step, tension, steps, dt, noise_q, g
     q_log = np.empty((steps + 1, 6))
     f_log = np.empty((steps, m))
     sat_log = np.zeros(steps, dtype=bool)
-    w_log = np.empty((steps, 6, gains.neurons)) if law.rnac is not None else None
-    n_weights = 6 * gains.neurons
+    w_log = np.empty((steps, 6, law.neurons)) if law.rnac is not None else None
+    n_weights = 6 * law.neurons
     c_q, c_qd, c_ref, c_refd, c_refdd, c_theta, c_dt = ctrl.inputs
     c_wrench, c_w, c_theta_next = ctrl.outputs
     p_x, p_f, p_dt = plant_fn.inputs
