@@ -63,17 +63,30 @@ def reference(t: float) -> tuple[float, float, float]:
     return np.sin(t), np.cos(t), -np.sin(t)
 
 
-def test_controller_equations_match_a_numpy_rederivation() -> None:
-    """u of eqs 51-59 and the Euler step of eqs 56-58, recomputed here from the closed forms."""
-    gains, P = paper_design()
+@pytest.mark.parametrize(
+    "network",
+    [
+        {},
+        {"input_scale": (0.02, 0.3), "initial_weights": "paper"},
+        {"neurons": 1, "constant": True},
+    ],
+)
+def test_controller_equations_match_a_numpy_rederivation(network: dict) -> None:
+    """u of eqs 51-59 and the Euler step of eqs 56-58, recomputed here from the closed forms;
+    with the input scaled (the network sees e / s) and with one constant neuron (Phi = 1, its
+    centre and width standing still, f^ = w: a pure integrator of e^T P B_m)."""
+    gains, P = paper_design(**network)
     rnac = RNAC(P, gains, loops=1, seed=3)
+    scale = np.asarray(gains.input_scale)
+    if gains.constant:
+        assert np.all(rnac.split(rnac.theta)[2] == 0)
     rng = np.random.default_rng(0)
     for _ in range(5):
         q, qd, r, rd, rdd = rng.normal(size=5) * 0.3
         e = np.array([r - q, rd - qd])
         w, m, s = (a.reshape(-1) for a in rnac.split(rnac.theta))
         mm, ss = m.reshape(-1, 2), s.reshape(-1, 2)
-        diff = e[None, :] - mm
+        diff = (e / scale)[None, :] - mm
         phi = np.exp(-np.sum(ss**2 * diff**2, axis=1))
         epb = P[1, 0] * e[0] + P[1, 1] * e[1]
         u_expected = -w @ phi + rdd + gains.k2 * e[1] + gains.k1 * e[0] + epb / gains.kappa
@@ -88,6 +101,8 @@ def test_controller_equations_match_a_numpy_rederivation() -> None:
         np.testing.assert_allclose(w2, w_next, rtol=1e-13, atol=1e-16)
         np.testing.assert_allclose(m2, m_next, rtol=1e-13, atol=1e-16)
         np.testing.assert_allclose(s2, s_next, rtol=1e-13, atol=1e-16)
+        if gains.constant:
+            assert phi == pytest.approx([1.0]) and np.array_equal(m2, m) and np.array_equal(s2, s)
 
 
 def test_lyapunov_function_does_not_increase_when_f_is_representable() -> None:
