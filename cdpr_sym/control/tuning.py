@@ -16,11 +16,18 @@ f^' = Phi0^T w' = -eta1 |Phi0|^2 (p21 e + p22 e'). Integrating, -f^ = eta1 |Phi0
 The centre and width laws (57, 58) are proportional to w, hence of second order at w = 0.
 With the paper's design (k1 0.6, k2 1.6, kappa 0.1, eta1 20, 7 neurons on [-1, 1] with inverse
 widths 3) |Phi0|^2 = 1 + 2 e^-4 + 2 e^-16 = 1.0366 and P = [[1.2619, 0.2619], [0.2619, 0.2619]]:
-k_p' 8.65, k_d' 4.22, k_i 5.43 s^-3. ``pid`` uses exactly these gains (rule "rnac"): the same
-closed-loop poles as the linearised RNAC, roots of s^3 + k_d' s^2 + k_p' s + k_i.
+k_p' 8.65, k_d' 4.22, k_i 5.43 s^-3. ``pid`` and ``pid-ff`` use exactly these gains (preset
+``paper``): the same closed-loop poles as the linearised RNAC, roots of s^3 + k_d' s^2 + k_p' s
++ k_i. (``pd`` and ``pid`` scale v by diag(M^(home)) instead of M^(q): their loops are these
+double integrators where the model is exact and M(home) diagonal, as on IPAnema 1 and CaRoCa;
+the computed-torque laws everywhere the model is exact.)
+
+The PD-type laws (pd, ctc, ctc-exact) use the RNAC's linear part k_p, k_d (rule of the
+``paper`` preset, :func:`preset_gains`); ``rnac-const`` (one constant neuron, Phi0 = 1) is the
+same linearisation with |Phi0|^2 = 1: k_i = eta1 p21.
 
 **Equal bandwidth** (:func:`bandwidth_gains`, preset ``tuned``): every controller's linear
-feedback places the error poles at -omega: PD-type laws (pd, ctc) a double pole,
+feedback places the error poles at -omega: PD-type laws (pd, ctc, ctc-exact) a double pole,
 s^2 + 2 omega s + omega^2 (k_p = omega^2, k_d = 2 omega, critically damped); PID-type laws
 (pid, pid-ff) a triple pole, s^3 + 3 omega s^2 + 3 omega^2 s + omega^3; the RNAC's k1, k2 are
 solved (:func:`rnac_gains_for_bandwidth`) so that its linear part equals the PD's, k1 + p21/kappa
