@@ -3,7 +3,7 @@
 In a study, the robot parameters (``mass_scale``, ``anchor_offset``, ...) perturb the *true*
 robot, the plant; the controller keeps the study's base robot as its model, with ``mismatch``
 on top as ``cdpr-sym simulate --mismatch`` does. So a draw of the mass is a model error the
-controller must live with (``ctc``, the oracle, gets the true model as always).
+controller must live with (``ctc-exact``, the oracle, gets the true model as always).
 :func:`cdpr_sym.sim.closed_loop.simulate` takes a single robot for both, and builds the
 models, the control law and (for the C loop) the C source at every call, which costs more than
 a 10 s run of the C loop. So this module builds those once per worker process (the cache of
