@@ -305,6 +305,9 @@ def test_simulate_cli_new_options(capsys):
     opts = LawOptions(gains="tuned", velocity="filtered", delay=1)
     ref = run("ipanema1", "pid-ff", "step-z", opts, duration=0.5).summary()
     assert doc["controller"] == "pid-ff"
+    law = doc["law"]  # the triple pole at -10 rad/s: s^3 + 30 s^2 + 300 s + 1000
+    assert (law["kp"], law["kd"], law["ki"]) == pytest.approx((300.0, 30.0, 1000.0), rel=1e-12)
+    assert law["oracle"] is False and law["gains"] == "tuned" and law["delay"] == 1
     np.testing.assert_allclose(doc["rms_error"], ref["rms_error"], rtol=1e-12, atol=1e-15)
 
 
@@ -324,6 +327,13 @@ def test_simulate_cli_bad_new_options_exit_2(capsys, argv, words):
         main(["simulate", "ipanema1", "--duration", "0.01", *argv])
     err = capsys.readouterr().err
     assert exc.value.code == 2 and words in err and "Traceback" not in err, err
+
+
+def test_only_ctc_exact_is_an_oracle_and_says_so():
+    oracles = [name for name, info in CONTROLLERS.items() if info.oracle]
+    assert oracles == ["ctc-exact"]
+    assert "oracle" in CONTROLLERS["ctc-exact"].label and "exact" in CONTROLLERS["ctc-exact"].label
+    assert all("oracle" not in info.label for info in CONTROLLERS.values() if not info.oracle)
 
 
 def test_law_options_name_the_parameter():

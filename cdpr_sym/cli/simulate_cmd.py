@@ -210,6 +210,7 @@ def run(args: argparse.Namespace) -> int:
 
     from cdpr_sym.cli.common import ProgressBar
     from cdpr_sym.control import LawOptions, RNACGains
+    from cdpr_sym.control.tuning import describe_law
     from cdpr_sym.errors import InputError
     from cdpr_sym.memory import check_memory
     from cdpr_sym.robot import load_robot
@@ -264,6 +265,16 @@ def run(args: argparse.Namespace) -> int:
         log_bytes(steps, spec.num_cables, args.neurons),
         f"a simulation of {duration:g} s at dt = {args.dt:g} s ({steps:.4g} steps)",
     )
+    law_options = LawOptions(
+        gains=args.gains,
+        bandwidth=args.bandwidth,
+        velocity=args.velocity,
+        velocity_tau=args.velocity_tau,
+        delay=args.delay,
+        rbf_scale=tuple(args.rbf_scale),
+        rbf_init=args.rbf_init,
+    )
+    law = describe_law(args.controller, law_options, gains, design.P)
     progress = ProgressBar(f"simulating {scenario.name} with {args.controller}")
     result = simulate(
         spec,
@@ -281,15 +292,7 @@ def run(args: argparse.Namespace) -> int:
         rbf_input=args.rbf_input,
         progress=progress,
         loop=args.loop,
-        law_options=LawOptions(
-            gains=args.gains,
-            bandwidth=args.bandwidth,
-            velocity=args.velocity,
-            velocity_tau=args.velocity_tau,
-            delay=args.delay,
-            rbf_scale=tuple(args.rbf_scale),
-            rbf_init=args.rbf_init,
-        ),
+        law_options=law_options,
     )
     summary = result.summary()
     files = []
@@ -300,7 +303,7 @@ def run(args: argparse.Namespace) -> int:
         with staged_folder(out, "--out") as tmp:
             files = [str(out / f.name) for f in write_outputs(result, tmp)]
     if args.json:
-        doc = dict(summary)
+        doc = dict(summary, law=law)
         if files:
             doc["files"] = files
         print_json(doc)
@@ -309,6 +312,10 @@ def run(args: argparse.Namespace) -> int:
     print(
         f"{spec.name}: {summary['controller']} on {summary['scenario']}, "
         f"{summary['duration']:g} s at dt = {summary['dt']:g} s ({summary['steps']} steps)"
+    )
+    print(
+        f"{law['label']}, gains {law['gains']}: k_p {law['kp']:.4g}, k_d {law['kd']:.4g}, "
+        f"k_i {law['ki']:.4g} per loop; velocity {law['velocity']}, delay {law['delay']}"
     )
     print("            " + " ".join(f"{n:>10s}" for n in names))
     for key in ("rms_error", "max_error", "final_error"):

@@ -53,6 +53,7 @@ __all__ = [
     "closed_loop_poles",
     "design_P",
     "preset_gains",
+    "describe_law",
 ]
 
 
@@ -209,3 +210,30 @@ def preset_gains(
     if kind == "pid":
         return gains, P, rnac_equivalent_pid(gains, P)
     return gains, P, PidGains(gains.k1 + P[1, 0] / gains.kappa, gains.k2 + P[1, 1] / gains.kappa)
+
+
+def describe_law(name: str, options, gains: RNACGains, P: np.ndarray) -> dict:
+    """What a run's law is, for its JSON document: the controller's label (an oracle marked),
+    the preset and the gains it gives (:func:`preset_gains`), the sensing and network options.
+
+    Parameters
+    ----------
+    name : str
+        A controller of :data:`cdpr_sym.control.catalog.CONTROLLERS`.
+    options : LawOptions
+        The law's options.
+    gains : RNACGains
+        The given design.
+    P : numpy.ndarray
+        Eq (60)'s solution for ``gains``.
+    """
+    from cdpr_sym.control.catalog import CONTROLLERS
+
+    info = CONTROLLERS[name]
+    used, _, linear = preset_gains(info.kind, options.gains, options.bandwidth, gains, P)
+    doc = {"label": info.label, "oracle": info.oracle, "description": info.description}
+    doc.update(options.as_dict())
+    doc.update({"kp": linear.kp, "kd": linear.kd, "ki": linear.ki})
+    if info.kind == "rnac":
+        doc.update({"k1": used.k1, "k2": used.k2})
+    return doc
