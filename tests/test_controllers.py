@@ -308,6 +308,7 @@ def test_simulate_cli_new_options(capsys):
     law = doc["law"]  # the triple pole at -10 rad/s: s^3 + 30 s^2 + 300 s + 1000
     assert (law["kp"], law["kd"], law["ki"]) == pytest.approx((300.0, 30.0, 1000.0), rel=1e-12)
     assert law["oracle"] is False and law["gains"] == "tuned" and law["delay"] == 1
+    assert "equivalent_pid" not in law
     np.testing.assert_allclose(doc["rms_error"], ref["rms_error"], rtol=1e-12, atol=1e-15)
 
 
@@ -315,6 +316,7 @@ def test_simulate_cli_new_options(capsys):
     ("argv", "words"),
     [
         (["--delay", "-1"], "--delay"),
+        (["--delay", "101"], "at most 100 periods"),
         (["--bandwidth", "0"], "--bandwidth"),
         (["--rbf-scale", "0", "1"], "--rbf-scale"),
         (["--velocity", "guess"], "--velocity"),

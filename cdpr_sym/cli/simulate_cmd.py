@@ -14,7 +14,13 @@ from cdpr_sym.cli.common import (
     positive_int,
     print_json,
 )
-from cdpr_sym.control.catalog import CONTROLLERS, GAIN_PRESETS, RBF_INITS, VELOCITY_SOURCES
+from cdpr_sym.control.catalog import (
+    CONTROLLERS,
+    GAIN_PRESETS,
+    MAX_DELAY,
+    RBF_INITS,
+    VELOCITY_SOURCES,
+)
 
 #: Largest RBF network per coordinate (the paper's has 7 neurons).
 MAX_NEURONS = 1000
@@ -40,6 +46,14 @@ def log_bytes(steps: float, cables: int, neurons: int) -> float:
 # A literal copy of cdpr_sym.sim.scenarios.SCENARIOS, so that building the parser imports no
 # casadi (tests/test_simulate.py keeps them equal); the controllers' catalog imports none.
 SCENARIOS = ["step-x", "step-y", "step-z", "step-theta", "step-phi", "step-psi", "track-xy"]
+
+
+def delay_periods(text: str) -> int:
+    """argparse type: a delay of 0 .. MAX_DELAY control periods."""
+    value = non_negative_int(text)
+    if value > MAX_DELAY:
+        raise argparse.ArgumentTypeError(f"expected at most {MAX_DELAY} periods, got {text!r}")
+    return value
 
 
 def non_negative_float(text: str) -> float:
@@ -170,10 +184,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--delay",
-        type=non_negative_int,
+        type=delay_periods,
         default=0,
         metavar="N",
-        help="the measurement reaches the controller N control periods late (default 0)",
+        help=f"the measurement reaches the controller N control periods late, 0 to {MAX_DELAY} "
+        "(default 0)",
     )
     g.add_argument(
         "--rbf-scale",

@@ -31,6 +31,7 @@ __all__ = [
     "GAIN_PRESETS",
     "VELOCITY_SOURCES",
     "RBF_INITS",
+    "MAX_DELAY",
 ]
 
 
@@ -107,6 +108,10 @@ GAIN_PRESETS = ("paper", "tuned")
 VELOCITY_SOURCES = ("exact", "filtered")
 RBF_INITS = ("small", "paper")
 
+#: Longest delay [control periods]: the buffer lives in theta (12 numbers a period), and the
+#: generated law grows with it (100 periods build and compile in seconds, 1000 in minutes).
+MAX_DELAY = 100
+
 
 @dataclass(frozen=True)
 class LawOptions:
@@ -128,7 +133,8 @@ class LawOptions:
         The filter's time constant [s] (default 5 ms: a 32 Hz corner, well above both presets'
         bandwidths).
     delay : int
-        Whole control periods by which the measured q (and q') reach the controller.
+        Whole control periods (0 .. :data:`MAX_DELAY`) by which the measured q (and q') reach
+        the controller.
     rbf_scale : tuple of float
         (s_e, s_e'): the network sees [e / s_e, e' / s_e'] (units of q and of q' per second).
         The default (1, 1) is the paper's unscaled error against centres on [-1, 1]; set them to
@@ -160,8 +166,14 @@ class LawOptions:
             raise InputError(f"bandwidth: expected a finite number > 0, got {self.bandwidth!r}")
         if not (math.isfinite(self.velocity_tau) and self.velocity_tau >= 0):
             raise InputError(f"velocity_tau: expected a number >= 0, got {self.velocity_tau!r}")
-        if isinstance(self.delay, bool) or int(self.delay) != self.delay or self.delay < 0:
-            raise InputError(f"delay: expected a whole number of periods >= 0, got {self.delay!r}")
+        if (
+            isinstance(self.delay, bool)
+            or int(self.delay) != self.delay
+            or not 0 <= self.delay <= MAX_DELAY
+        ):
+            raise InputError(
+                f"delay: expected a whole number of periods 0 .. {MAX_DELAY}, got {self.delay!r}"
+            )
         scale = tuple(float(v) for v in self.rbf_scale)
         if len(scale) != 2 or not all(math.isfinite(v) and v > 0 for v in scale):
             raise InputError(f"rbf_scale: expected two finite numbers > 0, got {self.rbf_scale!r}")

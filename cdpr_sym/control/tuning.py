@@ -230,10 +230,16 @@ def describe_law(name: str, options, gains: RNACGains, P: np.ndarray) -> dict:
     from cdpr_sym.control.catalog import CONTROLLERS
 
     info = CONTROLLERS[name]
-    used, _, linear = preset_gains(info.kind, options.gains, options.bandwidth, gains, P)
+    used, P_used, linear = preset_gains(info.kind, options.gains, options.bandwidth, gains, P)
+    if name == "rnac-frozen":
+        used = used.frozen()
+    elif name == "rnac-const":
+        used = dataclasses.replace(used, neurons=1, constant=True)
     doc = {"label": info.label, "oracle": info.oracle, "description": info.description}
     doc.update(options.as_dict())
     doc.update({"kp": linear.kp, "kd": linear.kd, "ki": linear.ki})
-    if info.kind == "rnac":
+    if info.kind == "rnac":  # kp, kd: the fixed part; the network adds integral action
+        pid = rnac_equivalent_pid(used, P_used)
         doc.update({"k1": used.k1, "k2": used.k2})
+        doc["equivalent_pid"] = {"kp": pid.kp, "kd": pid.kd, "ki": pid.ki}
     return doc
