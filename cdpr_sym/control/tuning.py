@@ -16,11 +16,18 @@ f^' = Phi0^T w' = -eta1 |Phi0|^2 (p21 e + p22 e'). Integrating, -f^ = eta1 |Phi0
 The centre and width laws (57, 58) are proportional to w, hence of second order at w = 0.
 With the paper's design (k1 0.6, k2 1.6, kappa 0.1, eta1 20, 7 neurons on [-1, 1] with inverse
 widths 3) |Phi0|^2 = 1 + 2 e^-4 + 2 e^-16 = 1.0366 and P = [[1.2619, 0.2619], [0.2619, 0.2619]]:
-k_p' 8.65, k_d' 4.22, k_i 5.43 s^-3. ``pid`` uses exactly these gains (rule "rnac"): the same
-closed-loop poles as the linearised RNAC, roots of s^3 + k_d' s^2 + k_p' s + k_i.
+k_p' 8.65, k_d' 4.22, k_i 5.43 s^-3. ``pid`` and ``pid-ff`` use exactly these gains (preset
+``paper``): the same closed-loop poles as the linearised RNAC, roots of s^3 + k_d' s^2 + k_p' s
++ k_i. (``pd`` and ``pid`` scale v by diag(M^(home)) instead of M^(q): their loops are these
+double integrators where the model is exact and M(home) diagonal, as on IPAnema 1 and CaRoCa;
+the computed-torque laws everywhere the model is exact.)
+
+The PD-type laws (pd, ctc, ctc-exact) use the RNAC's linear part k_p, k_d (rule of the
+``paper`` preset, :func:`preset_gains`); ``rnac-const`` (one constant neuron, Phi0 = 1) is the
+same linearisation with |Phi0|^2 = 1: k_i = eta1 p21.
 
 **Equal bandwidth** (:func:`bandwidth_gains`, preset ``tuned``): every controller's linear
-feedback places the error poles at -omega: PD-type laws (pd, ctc) a double pole,
+feedback places the error poles at -omega: PD-type laws (pd, ctc, ctc-exact) a double pole,
 s^2 + 2 omega s + omega^2 (k_p = omega^2, k_d = 2 omega, critically damped); PID-type laws
 (pid, pid-ff) a triple pole, s^3 + 3 omega s^2 + 3 omega^2 s + omega^3; the RNAC's k1, k2 are
 solved (:func:`rnac_gains_for_bandwidth`) so that its linear part equals the PD's, k1 + p21/kappa
@@ -44,6 +51,9 @@ __all__ = [
     "bandwidth_gains",
     "rnac_gains_for_bandwidth",
     "closed_loop_poles",
+    "design_P",
+    "preset_gains",
+    "describe_law",
 ]
 
 
@@ -74,6 +84,8 @@ def phi0_norm2(gains: RNACGains, centre_offset: np.ndarray | None = None) -> flo
     ``centre_offset`` row to evaluate at the offset (the network then sees the home pose).
     """
     nl = gains.neurons
+    if gains.constant:
+        return float(nl)  # every Phi_k = 1
     grid = np.linspace(-gains.centre_span, gains.centre_span, nl)
     spacing = 2.0 * gains.centre_span / max(nl - 1, 1)
     offset = np.zeros(RBF_INPUTS) if centre_offset is None else np.asarray(centre_offset)
@@ -143,3 +155,91 @@ def rnac_gains_for_bandwidth(omega: float, base: RNACGains | None = None) -> RNA
         k = k + step
         k = np.maximum(k, 1e-9)  # keep A_m's gains positive
     raise NoSolution(f"equal-bandwidth RNAC: Newton did not converge for omega = {omega:g}")
+
+
+def design_P(gains: RNACGains) -> np.ndarray:
+    """P of eq (60) for ``gains``; :class:`~cdpr_sym.errors.InputError` when the design does
+    not pass the H-infinity check (the reasons named)."""
+    from cdpr_sym.robust import check_design
+
+    design = check_design(
+        gains.k1, gains.k2, gains.kappa, gains.rho2, gains.Q, lmi=False, rho_min=False
+    )
+    if not design.holds:
+        raise InputError(
+            f"the RNAC design k1 = {gains.k1:.6g}, k2 = {gains.k2:.6g} is rejected: "
+            + "; ".join(design.reasons)
+        )
+    return design.P
+
+
+def preset_gains(
+    kind: str, preset: str, omega: float, gains: RNACGains, P: np.ndarray
+) -> tuple[RNACGains, np.ndarray, PidGains]:
+    """The gains a law of ``kind`` gets under ``preset`` (module docstring).
+
+    Parameters
+    ----------
+    kind : {"rnac", "pd", "pid"}
+        The law's family (:class:`cdpr_sym.control.catalog.ControllerInfo`).
+    preset : {"paper", "tuned"}
+        ``paper``: the given design; ``tuned``: every error pole at -omega.
+    omega : float
+        Bandwidth of ``tuned`` [rad/s].
+    gains : RNACGains
+        The given design (the paper's by default).
+    P : numpy.ndarray
+        Eq (60)'s solution for ``gains``.
+
+    Returns
+    -------
+    (RNACGains, numpy.ndarray, PidGains)
+        The RNAC design in force and its P (replaced for the RNAC under ``tuned``), and the
+        law's fixed linear feedback per loop: the RNAC's linear part for kinds ``rnac`` and
+        ``pd``, the PID of the rule for ``pid``.
+    """
+    P = np.asarray(P, dtype=float)
+    if preset == "tuned":
+        if kind == "rnac":
+            gains = rnac_gains_for_bandwidth(omega, gains)
+            P = design_P(gains)
+        elif kind in ("pd", "pid"):
+            return gains, P, bandwidth_gains(omega, integral=kind == "pid")
+    elif preset != "paper":
+        raise InputError(f"gains: expected 'paper' or 'tuned', got {preset!r}")
+    if kind == "pid":
+        return gains, P, rnac_equivalent_pid(gains, P)
+    return gains, P, PidGains(gains.k1 + P[1, 0] / gains.kappa, gains.k2 + P[1, 1] / gains.kappa)
+
+
+def describe_law(name: str, options, gains: RNACGains, P: np.ndarray) -> dict:
+    """What a run's law is, for its JSON document: the controller's label (an oracle marked),
+    the preset and the gains it gives (:func:`preset_gains`), the sensing and network options.
+
+    Parameters
+    ----------
+    name : str
+        A controller of :data:`cdpr_sym.control.catalog.CONTROLLERS`.
+    options : LawOptions
+        The law's options.
+    gains : RNACGains
+        The given design.
+    P : numpy.ndarray
+        Eq (60)'s solution for ``gains``.
+    """
+    from cdpr_sym.control.catalog import CONTROLLERS
+
+    info = CONTROLLERS[name]
+    used, P_used, linear = preset_gains(info.kind, options.gains, options.bandwidth, gains, P)
+    if name == "rnac-frozen":
+        used = used.frozen()
+    elif name == "rnac-const":
+        used = dataclasses.replace(used, neurons=1, constant=True)
+    doc = {"label": info.label, "oracle": info.oracle, "description": info.description}
+    doc.update(options.as_dict())
+    doc.update({"kp": linear.kp, "kd": linear.kd, "ki": linear.ki})
+    if info.kind == "rnac":  # kp, kd: the fixed part; the network adds integral action
+        pid = rnac_equivalent_pid(used, P_used)
+        doc.update({"k1": used.k1, "k2": used.k2})
+        doc["equivalent_pid"] = {"kp": pid.kp, "kd": pid.kd, "ki": pid.ki}
+    return doc
