@@ -32,7 +32,7 @@ from cdpr_sym.report.document import (
     sci,
     vector,
 )
-from cdpr_sym.report.stages import _summary_table, package_version
+from cdpr_sym.report.stages import package_version, summary_table
 from cdpr_sym.report.writers import to_html, to_markdown
 from cdpr_sym.robot import load_robot
 
@@ -99,13 +99,13 @@ def test_html_is_one_file_with_the_figures_embedded(tmp_path: Path) -> None:
     assert "it broke: a &lt; b" in page
 
 
-def test_summary_table_of_the_paper_audit() -> None:
+def testsummary_table_of_the_paper_audit() -> None:
     text = "# T\n\n## Summary\n\n| claim | verdict |\n|---|---|\n| a | holds |\n| b | **fails** |\n"
-    table = _summary_table(text + "\n## Findings\n| x | y |\n")
+    table = summary_table(text + "\n## Findings\n| x | y |\n")
     assert table.header == ["claim", "verdict"]
     assert table.rows == [["a", "holds"], ["b", "**fails**"]]
     with pytest.raises(ValueError):
-        _summary_table("# no summary here")
+        summary_table("# no summary here")
 
 
 def test_package_version() -> None:

@@ -1,0 +1,329 @@
+"""Stage 8: the closed-loop comparison of RNAC, PD, CTC and RNAC-frozen."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import time
+
+import numpy as np
+
+from cdpr_sym.report import figures
+from cdpr_sym.report.document import BulletList, Details, Figure, Paragraph, Section, Table, num
+from cdpr_sym.report.stages.base import COORDINATES, StageContext, StageFailure
+from cdpr_sym.report.stages.hinf import _design_gains
+
+#: x, y, z: the coordinates of the whole position error.
+POSITION = [0, 1, 2]
+
+
+def _moved(scenario: str) -> list[int]:
+    """Coordinates a scenario moves (x, y for track-xy; the stepped one for a step)."""
+    if scenario == "track-xy":
+        return [0, 1]
+    return [COORDINATES.index(scenario[len("step-") :])]
+
+
+def _unit(coords: list[int]) -> tuple[str, float]:
+    return ("mm", 1e3) if coords[0] < 3 else ("mrad", 1e3)
+
+
+def simulations_stage(ctx: StageContext, section: Section) -> None:
+    """RNAC vs PD vs CTC vs RNAC-frozen on the scenarios, with a model mismatch."""
+    from cdpr_sym.control import linear_gains
+    from cdpr_sym.report.simulations import RunSpec, run_all
+    from cdpr_sym.robust import check_design
+    from cdpr_sym.sim.scenarios import make_scenario
+
+    spec, st = ctx.spec, ctx.settings
+    home_ok = ctx.shared.get("home_feasible")
+    if home_ok is None:
+        from cdpr_sym.tension.solver import TensionSolver
+
+        res = TensionSolver(ctx.model).solve(spec.home)
+        home_ok = (res.status_name(0) == "optimal", res.reason(0))
+    if not home_ok[0]:
+        raise StageFailure(
+            "not run: every experiment starts at rest at home, and the home pose is not "
+            f"wrench-feasible ({home_ok[1]})"
+        )
+    gains = _design_gains()
+    design = check_design(
+        gains.k1, gains.k2, gains.kappa, gains.rho2, gains.Q, lmi=False, rho_min=False
+    )
+    if not design.holds:
+        raise StageFailure("the controller design is rejected: " + "; ".join(design.reasons))
+    gains = dataclasses.replace(gains, Q=design.Q)
+    kp, kd = linear_gains(gains, design.P)
+    defaults = {s: make_scenario(s, spec.home).duration for s in st.scenarios}
+    runs = [
+        RunSpec(c, s, st.duration(s, defaults[s])) for s in st.scenarios for c in st.controllers
+    ]
+    workers = max(1, min(st.processes or os.cpu_count() or 1, len(runs)))
+    start = time.perf_counter()
+    records = run_all(
+        spec,
+        runs,
+        P=design.P,
+        gains=gains,
+        dt=st.dt,
+        mismatch=st.mismatch,
+        loop=st.loop,
+        processes=workers,
+        progress=lambda done, total: ctx.progress(done / total),
+    )
+    wall = time.perf_counter() - start
+    simulated = sum(r.duration for r in runs)
+    section.blocks.append(
+        Paragraph(
+            f"Closed loop as `cdpr-sym simulate {spec.name} --controller C --scenario S "
+            f"--mismatch {st.mismatch:g} --loop {st.loop}`: the plant is the true robot (RK4 "
+            f"at dt = {1e3 * st.dt:g} ms), the controllers use a wrong model, **mismatch D = "
+            f"{st.mismatch:g}**: mass and inertia x {1 + st.mismatch:g}, centre of mass moved by "
+            f"{st.mismatch:g} x the platform size, so that the comparison shows what each "
+            "controller does about model error. Tensions are solved within [fmin, fmax] at "
+            "every step (a saturated step applies the closest feasible tensions). RNAC: the "
+            f"paper's design (k1 = {gains.k1:g}, k2 = {gains.k2:g}, kappa = {gains.kappa:g}, "
+            f"rho^2 = {gains.rho2:g}, eta = {gains.eta1:g}, {gains.neurons} neurons) through "
+            "the wrong model; RNAC-frozen: the same with its learning rates 0; PD: joint-space "
+            "PD with gravity compensation from the wrong model; CTC: computed torque with the "
+            "exact model (what perfect model knowledge gives). PD and CTC use the RNAC's fixed "
+            f"linear feedback, k_p = {kp:.4g}, k_d = {kd:.4g} (see cdpr_sym.control). Steps of "
+            "0.05 m or 0.05 rad from home (the paper's Figs 8-11), track-xy: a figure eight in "
+            "x-y (Figs 6-7)."
+        )
+    )
+    durations = ", ".join(f"{s} {st.duration(s, defaults[s]):g} s" for s in st.scenarios)
+    loops = sorted({r.loop for r in records if r.loop is not None})
+    loop_text = {"c": "the loop as generated, compiled C", "python": "the Python loop"}
+    section.blocks.append(
+        Paragraph(
+            f"{len(runs)} runs ({durations}; {simulated:g} s simulated"
+            + (", shortened by --quick" if st.quick else "")
+            + f") with {' and '.join(loop_text.get(x, x) for x in loops) or 'no loop'}, on "
+            f"{workers} worker process(es), in {wall:.1f} s."
+        )
+    )
+    fallbacks = [r for r in records if r.fallback is not None]
+    if fallbacks:
+        section.blocks.append(
+            BulletList(
+                [
+                    f"{r.run.controller} on {r.run.scenario}: the Python loop stood in "
+                    f"({r.fallback})"
+                    for r in fallbacks
+                ]
+            )
+        )
+    good = [r for r in records if r.error is None]
+    by = {(r.run.scenario, r.run.controller): r for r in good}
+    # The comparison tables: RMS and final error of the moved coordinate(s).
+    names = list(st.controllers)
+    for key, caption, position in (
+        (
+            "rms_error",
+            "RMS tracking error of the moved coordinate(s) over the run (the x-y "
+            "position error for track-xy):",
+            False,
+        ),
+        (
+            "final_error",
+            "Error of the moved coordinate(s) at the end of the run (the steady "
+            "state of a step; the x-y position error for track-xy):",
+            False,
+        ),
+        (
+            "rms_error",
+            "RMS of the whole position error |(e_x, e_y, e_z)| over the run: the coordinates "
+            "that should stay at home count too (a controller that tracks x and y but lets z "
+            "drift is not better):",
+            True,
+        ),
+    ):
+        rows = []
+        for s in st.scenarios:
+            coords = POSITION if position else _moved(s)
+            unit, scale = _unit(coords)
+            row = [s, unit]
+            for c in st.controllers:
+                rec = by.get((s, c))
+                if rec is None:
+                    row.append("failed")
+                    continue
+                err = np.sqrt(np.sum(np.asarray(rec.summary[key])[coords] ** 2))
+                row.append(num(scale * err, 3))
+            rows.append(row)
+        section.blocks.append(
+            Table(
+                ["scenario", "unit"] + names,
+                rows,
+                caption=caption,
+                align="ll" + "r" * len(names),
+            )
+        )
+    # Figures.
+    steps = [s for s in st.scenarios if s.startswith("step-")]
+    if steps:
+        panels = []
+        for s in steps:
+            j = _moved(s)[0]
+            runs_s = {c: (by[(s, c)].t, by[(s, c)].q[:, j]) for c in st.controllers if (s, c) in by}
+            if not runs_s:
+                continue
+            ref = next(by[(s, c)] for c in st.controllers if (s, c) in by)
+            panels.append(
+                {
+                    "scenario": s,
+                    "coordinate": j,
+                    "t": ref.t,
+                    "reference": ref.q_ref[:, j],
+                    "runs": runs_s,
+                }
+            )
+        if panels:
+            path = figures.steps_figure(
+                ctx.folder / "steps.png",
+                panels,
+                f"{spec.name}: step responses, mismatch D = {st.mismatch:g}",
+            )
+            section.blocks.append(
+                Figure(
+                    path.name,
+                    "Step responses of the stepped coordinate, desired (dashed) "
+                    "and operated by each controller (as the paper's Figs 8-11).",
+                )
+            )
+    if "track-xy" in st.scenarios:
+        runs_t = {
+            c: (by[("track-xy", c)].t, by[("track-xy", c)].q)
+            for c in st.controllers
+            if ("track-xy", c) in by
+        }
+        if runs_t:
+            ref = next(by[("track-xy", c)] for c in st.controllers if ("track-xy", c) in by)
+            path = figures.track_figure(
+                ctx.folder / "track_xy.png",
+                ref.t,
+                ref.q_ref,
+                runs_t,
+                f"{spec.name}: track-xy, mismatch D = {st.mismatch:g}",
+            )
+            section.blocks.append(
+                Figure(
+                    path.name,
+                    "track-xy: x(t) and y(t) desired (dashed) and operated (as the "
+                    "paper's Figs 6-7), and the path in the x-y plane.",
+                )
+            )
+        rnac = by.get(("track-xy", "rnac"))
+        if rnac is not None:
+            path = figures.tension_figure(
+                ctx.folder / "tensions_rnac_track.png",
+                rnac.t_f,
+                rnac.tensions,
+                spec.fmin,
+                spec.fmax,
+                f"{spec.name}: cable tensions of the RNAC on track-xy (closed loop)",
+            )
+            section.blocks.append(
+                Figure(
+                    path.name,
+                    "Tensions applied in the closed loop by the RNAC on track-xy, "
+                    "with the limits (as the paper's Fig 13).",
+                )
+            )
+    # The detailed table.
+    detail = []
+    for r in records:
+        s, c = r.run.scenario, r.run.controller
+        if r.error is not None:
+            detail.append([s, c, "failed", "-", "-", "-", "-", "-", "-", r.error])
+            continue
+        sm = r.summary
+        coords = _moved(s)
+        unit, scale = _unit(coords)
+        rms = np.asarray(sm["rms_error"])
+        mx = np.asarray(sm["max_error"])
+        fin = np.asarray(sm["final_error"])
+        others = [k for k in range(6) if k not in coords]
+        trans = [k for k in others if k < 3]
+        rot = [k for k in others if k >= 3]
+        detail.append(
+            [
+                s,
+                c,
+                f"{num(scale * np.sqrt(np.sum(rms[coords] ** 2)), 3)} {unit}",
+                f"{num(scale * np.max(mx[coords]), 3)} {unit}",
+                f"{num(scale * np.max(fin[coords]), 3)} {unit}",
+                num(1e3 * np.max(mx[trans]), 3) if trans else "-",
+                num(1e3 * np.max(mx[rot]), 3) if rot else "-",
+                f"{num(sm['tension_min'])} .. {num(sm['tension_max'])}",
+                str(sm["saturated_steps"]),
+                f"{sm['wall_seconds']:.2f} s (x{num(sm['realtime_factor'], 3)}, {r.loop})",
+            ]
+        )
+    section.blocks.append(
+        Details(
+            "every run: errors, tensions, saturated steps, wall time",
+            [
+                Table(
+                    [
+                        "scenario",
+                        "controller",
+                        "RMS error",
+                        "max error",
+                        "final error",
+                        "max other translation error [mm]",
+                        "max other rotation error [mrad]",
+                        "tensions [N]",
+                        "saturated steps",
+                        "wall (real-time factor, loop)",
+                    ],
+                    detail,
+                    caption="Errors of the moved coordinate(s); 'other': the largest error of "
+                    "the coordinates the scenario holds at home.",
+                    align="llrrrrrrrl",
+                )
+            ],
+        )
+    )
+    section.data = {
+        "mismatch": st.mismatch,
+        "dt": st.dt,
+        "workers": workers,
+        "wall_seconds": wall,
+        "simulated_seconds": simulated,
+        "runs": [
+            {
+                "controller": r.run.controller,
+                "scenario": r.run.scenario,
+                "duration": r.run.duration,
+                "error": r.error,
+                "loop": r.loop,
+                "fallback": r.fallback,
+                "summary": r.summary,
+            }
+            for r in records
+        ],
+    }
+    lead = "track-xy" if "track-xy" in st.scenarios else st.scenarios[0]
+    coords = POSITION if lead == "track-xy" else _moved(lead)
+    unit, scale = _unit(coords)
+    parts = []
+    for c in st.controllers:
+        rec = by.get((lead, c))
+        if rec is not None:
+            rms = np.sqrt(np.sum(np.asarray(rec.summary["rms_error"])[coords] ** 2))
+            parts.append(f"{c} {num(scale * rms, 3)}")
+    section.summary = (
+        f"{len(runs)} runs, mismatch {st.mismatch:g}; RMS "
+        + ("position error |e_xyz|" if lead == "track-xy" else "error")
+        + f" on {lead} [{unit}]: "
+        + ", ".join(parts)
+    )
+    failed = [r for r in records if r.error is not None]
+    if failed:
+        raise StageFailure(
+            f"{len(failed)} of {len(runs)} runs failed: "
+            + "; ".join(f"{r.run.controller} on {r.run.scenario}: {r.error}" for r in failed[:3])
+        )
