@@ -90,6 +90,19 @@ class SimulationResult:
         """q_m - q at every sample, shape (N + 1, 6)."""
         return self.q_ref - self.q
 
+    def plot(self) -> dict:
+        """The run's matplotlib Figures (no pyplot, the caller's backend untouched):
+        ``tracking``, ``errors`` (all six coordinates, position [mm] and orientation [mrad]
+        on two axes) and ``tensions`` (per cable, fmin and fmax marked); see
+        :func:`cdpr_sym.sim.figures.result_figures`.
+
+        >>> figs = result.plot()                      # doctest: +SKIP
+        >>> figs["errors"].savefig("errors.png")      # doctest: +SKIP
+        """
+        from cdpr_sym.sim.figures import result_figures
+
+        return result_figures(self)
+
     def summary(self) -> dict:
         """The figures of ``cdpr-sym simulate --json``."""
         err = self.errors

@@ -11,7 +11,6 @@ import numpy as np
 from cdpr_sym.sim.closed_loop import SimulationResult
 
 COORDINATES = ["x", "y", "z", "theta", "phi", "psi"]
-UNITS = ["m", "m", "m", "rad", "rad", "rad"]
 WEIGHT_LOG_PERIOD = 0.01  # s between rows of weights.csv
 
 
@@ -64,52 +63,15 @@ def _weights_csv(result: SimulationResult, path: Path) -> Path:
     return _write(path, header, rows)
 
 
-def _save(fig, path: Path) -> Path:
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    return path
-
-
 def plot_result(result: SimulationResult, folder: Path) -> list[Path]:
     """Desired vs actual per coordinate (Figs 6-11), tracking errors, and the tensions with
-    their limits (Fig 13), as tracking.png, errors.png and tensions.png."""
-    from matplotlib.figure import Figure  # no pyplot: no global backend or figure state
+    their limits (Fig 13), as tracking.png, errors.png and tensions.png (see
+    :func:`cdpr_sym.sim.figures.result_figures`)."""
+    from cdpr_sym.sim.figures import result_figures
 
-    title = f"{result.robot}: {result.controller} on {result.scenario}"
-    fig = Figure(figsize=(10, 8))
-    axes = fig.subplots(3, 2, sharex=True)
-    for j, ax in enumerate(axes.T.ravel()):
-        ax.plot(result.t, result.q_ref[:, j], "k--", lw=1.2, label="desired")
-        ax.plot(result.t, result.q[:, j], "C0", lw=1.2, label="actual")
-        ax.set_ylabel(f"{COORDINATES[j]} [{UNITS[j]}]")
-        ax.grid(alpha=0.3)
-    for ax in axes[-1]:
-        ax.set_xlabel("t [s]")
-    axes[0, 0].legend(loc="best")
-    fig.suptitle(title)
-    files = [_save(fig, folder / "tracking.png")]
-
-    fig = Figure(figsize=(10, 4))
-    ax = fig.subplots()
-    for j in range(6):
-        ax.plot(result.t, result.errors[:, j], lw=1, label=f"{COORDINATES[j]} [{UNITS[j]}]")
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("error q_m - q")
-    ax.grid(alpha=0.3)
-    ax.legend(ncol=3, fontsize=8)
-    ax.set_title(f"{title}: tracking errors")
-    files.append(_save(fig, folder / "errors.png"))
-
-    fig = Figure(figsize=(10, 4))
-    ax = fig.subplots()
-    for i in range(result.tensions.shape[1]):
-        ax.plot(result.t[:-1], result.tensions[:, i], lw=1, label=f"f{i + 1}")
-    ax.axhline(float(result.fmin.min()), color="r", ls=":", label="fmin")
-    ax.axhline(float(result.fmax.max()), color="r", ls="--", label="fmax")
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("tension [N]")
-    ax.grid(alpha=0.3)
-    ax.legend(ncol=5, fontsize=8)
-    ax.set_title(f"{title}: cable tensions")
-    files.append(_save(fig, folder / "tensions.png"))
+    files = []
+    for name, fig in result_figures(result).items():
+        path = folder / f"{name}.png"
+        fig.savefig(path, dpi=110)
+        files.append(path)
     return files

@@ -10,15 +10,18 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+
+from cdpr_sym.robot import RobotSpec
 
 STEP_SIZE = 0.05
 STEP_COORDINATES = ["x", "y", "z", "theta", "phi", "psi"]
 TRACK_AMPLITUDE = 0.1
 TRACK_PERIOD = 10.0
+#: The built-in scenarios.
 SCENARIOS = [f"step-{c}" for c in STEP_COORDINATES] + ["track-xy"]
 
 Sampler = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
@@ -48,15 +51,37 @@ class Scenario:
         return q[0], qd[0], qdd[0]
 
 
-def make_scenario(name: str, home: np.ndarray) -> Scenario:
-    """The built-in scenario ``name`` around the pose ``home``.
+def make_scenario(name: str, home: RobotSpec | np.ndarray | Sequence[float]) -> Scenario:
+    """The built-in scenario ``name`` around a home pose.
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`SCENARIOS`.
+    home : RobotSpec or array_like
+        A robot (its ``home`` pose is used) or a pose q = [x, y, z, theta, phi, psi].
 
     Raises
     ------
     ValueError
-        Unknown name (the message lists the scenarios).
+        Unknown name (the message lists the scenarios), or a home that is not 6 finite
+        numbers.
+
+    Examples
+    --------
+    >>> from cdpr_sym.robot import load_robot
+    >>> step = make_scenario("step-z", load_robot("ipanema1"))
+    >>> q, qd, qdd = step.reference(1.0)
+    >>> q.tolist(), step.duration
+    ([0.0, 0.0, 1.05, 0.0, 0.0, 0.0], 20.0)
+    >>> make_scenario("track-xy", [0, 0, 1, 0, 0, 0]).reference(2.5)[0].round(3).tolist()
+    [0.1, 0.0, 1.0, 0.0, 0.0, 0.0]
     """
-    home = np.asarray(home, dtype=float)
+    if isinstance(home, RobotSpec):
+        home = home.home
+    home = np.array(home, dtype=float)
+    if home.shape != (6,) or not np.all(np.isfinite(home)):
+        raise ValueError(f"home: expected a RobotSpec or 6 finite numbers, got {home.shape}")
     if name.startswith("step-") and name[5:] in STEP_COORDINATES:
         target = home.copy()
         target[STEP_COORDINATES.index(name[5:])] += STEP_SIZE

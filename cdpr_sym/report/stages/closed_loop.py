@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import os
 import time
+from typing import Any
 
 import numpy as np
 
@@ -161,77 +162,7 @@ def simulations_stage(ctx: StageContext, section: Section) -> None:
                 align="ll" + "r" * len(names),
             )
         )
-    # Figures.
-    steps = [s for s in st.scenarios if s.startswith("step-")]
-    if steps:
-        panels = []
-        for s in steps:
-            j = _moved(s)[0]
-            runs_s = {c: (by[(s, c)].t, by[(s, c)].q[:, j]) for c in st.controllers if (s, c) in by}
-            if not runs_s:
-                continue
-            ref = next(by[(s, c)] for c in st.controllers if (s, c) in by)
-            panels.append(
-                {
-                    "scenario": s,
-                    "coordinate": j,
-                    "t": ref.t,
-                    "reference": ref.q_ref[:, j],
-                    "runs": runs_s,
-                }
-            )
-        if panels:
-            path = figures.steps_figure(
-                ctx.folder / "steps.png",
-                panels,
-                f"{spec.name}: step responses, mismatch D = {st.mismatch:g}",
-            )
-            section.blocks.append(
-                Figure(
-                    path.name,
-                    "Step responses of the stepped coordinate, desired (dashed) "
-                    "and operated by each controller (as the paper's Figs 8-11).",
-                )
-            )
-    if "track-xy" in st.scenarios:
-        runs_t = {
-            c: (by[("track-xy", c)].t, by[("track-xy", c)].q)
-            for c in st.controllers
-            if ("track-xy", c) in by
-        }
-        if runs_t:
-            ref = next(by[("track-xy", c)] for c in st.controllers if ("track-xy", c) in by)
-            path = figures.track_figure(
-                ctx.folder / "track_xy.png",
-                ref.t,
-                ref.q_ref,
-                runs_t,
-                f"{spec.name}: track-xy, mismatch D = {st.mismatch:g}",
-            )
-            section.blocks.append(
-                Figure(
-                    path.name,
-                    "track-xy: x(t) and y(t) desired (dashed) and operated (as the "
-                    "paper's Figs 6-7), and the path in the x-y plane.",
-                )
-            )
-        rnac = by.get(("track-xy", "rnac"))
-        if rnac is not None:
-            path = figures.tension_figure(
-                ctx.folder / "tensions_rnac_track.png",
-                rnac.t_f,
-                rnac.tensions,
-                spec.fmin,
-                spec.fmax,
-                f"{spec.name}: cable tensions of the RNAC on track-xy (closed loop)",
-            )
-            section.blocks.append(
-                Figure(
-                    path.name,
-                    "Tensions applied in the closed loop by the RNAC on track-xy, "
-                    "with the limits (as the paper's Fig 13).",
-                )
-            )
+    _add_figures(ctx, section, by)
     # The detailed table.
     detail = []
     for r in records:
@@ -326,4 +257,72 @@ def simulations_stage(ctx: StageContext, section: Section) -> None:
         raise StageFailure(
             f"{len(failed)} of {len(runs)} runs failed: "
             + "; ".join(f"{r.run.controller} on {r.run.scenario}: {r.error}" for r in failed[:3])
+        )
+
+
+def _add_figures(ctx: StageContext, section: Section, by: dict[tuple[str, str], Any]) -> None:
+    """steps.png, track_xy.png and tensions_rnac_track.png from the runs that succeeded
+    (``by``: (scenario, controller) -> RunRecord)."""
+    spec, st = ctx.spec, ctx.settings
+    mismatch = f"mismatch D = {st.mismatch:g}"
+    panels = []
+    for s in (s for s in st.scenarios if s.startswith("step-")):
+        j = _moved(s)[0]
+        runs_s = {
+            c: (by[s, c].t, by[s, c].q, by[s, c].q_ref) for c in st.controllers if (s, c) in by
+        }
+        if runs_s:
+            ref = next(iter(runs_s.values()))
+            panels.append(
+                {
+                    "scenario": s,
+                    "coordinate": j,
+                    "t": ref[0],
+                    "reference": ref[2][:, j],
+                    "runs": runs_s,
+                }
+            )
+    if panels:
+        fig = figures.steps_figure(panels, f"{spec.name}: step responses, {mismatch}")
+        path = figures.save(fig, ctx.folder / "steps.png")
+        section.blocks.append(
+            Figure(
+                path.name,
+                "Step responses: the stepped coordinate desired (dashed) and operated by each "
+                "controller (as the paper's Figs 8-11). Below each, the norms of the position "
+                "error [mm] and of the orientation error [mrad] over all six coordinates, so an "
+                "offset in a coordinate the step holds shows too.",
+            )
+        )
+    s = "track-xy"
+    runs_t = {c: (by[s, c].t, by[s, c].q, by[s, c].q_ref) for c in st.controllers if (s, c) in by}
+    if runs_t:
+        _t, _q, q_ref = next(iter(runs_t.values()))
+        fig = figures.track_figure(_t, q_ref, runs_t, f"{spec.name}: track-xy, {mismatch}")
+        path = figures.save(fig, ctx.folder / "track_xy.png")
+        section.blocks.append(
+            Figure(
+                path.name,
+                "track-xy: x(t) and y(t) desired (dashed) and operated (as the paper's Figs 6-7) "
+                "and the path in the x-y plane. Below: the norms of the position error [mm] and "
+                "of the orientation error [mrad], and the height error e_z [mm].",
+            )
+        )
+    rnac = by.get((s, "rnac"))
+    if rnac is not None:
+        fig = figures.tension_figure(
+            rnac.t_f,
+            rnac.tensions,
+            spec.fmin,
+            spec.fmax,
+            f"{spec.name}: cable tensions of the RNAC on track-xy (closed loop)",
+        )
+        path = figures.save(fig, ctx.folder / "tensions_rnac_track.png")
+        section.blocks.append(
+            Figure(
+                path.name,
+                "Tensions applied in the closed loop by the RNAC on track-xy, one colour per "
+                "cable (as the paper's Fig 13). The axis is scaled to the tensions; fmin and "
+                "fmax are lines when near them and labelled arrows at the edge when far.",
+            )
         )

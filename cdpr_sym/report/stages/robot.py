@@ -18,8 +18,7 @@ def robot_stage(ctx: StageContext, section: Section) -> None:
     points = home[:3] + spec.attachments @ rot.T
     lengths = np.asarray(model.lengths(home), dtype=float).ravel()
     section.blocks.append(Code(spec.summary()))
-    path = figures.robot_figure(
-        ctx.folder / "robot.png",
+    fig = figures.robot_figure(
         spec.anchors,
         points,
         spec.attachments,
@@ -27,12 +26,15 @@ def robot_stage(ctx: StageContext, section: Section) -> None:
         home[:3],
         f"{spec.name} at home q = {vector(home)}: frame, platform, cables",
     )
+    path = figures.save(fig, ctx.folder / "robot.png")
     section.blocks.append(
         Figure(
             path.name,
-            f"{spec.name} at its home pose: anchors a_i (black, numbered), cables, the platform "
-            "(its attachment points c + R b_i and their bounding box, purple); grey: the "
-            "bounding box of anchors and platform.",
+            f"{spec.name} at its home pose: anchors a_i (black, numbered), one colour per cable, "
+            "the platform (the box of its attachment points c + R b_i, purple) and the floor "
+            f"at z = {figures.floor_height(spec.anchors, points):g} m. The inset shows the "
+            "platform enlarged with its attachments numbered; grey: the bounding box of "
+            "anchors and platform.",
         )
     )
     rows = [

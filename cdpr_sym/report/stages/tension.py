@@ -34,14 +34,14 @@ def tension_stage(ctx: StageContext, section: Section) -> None:
     seconds = time.perf_counter() - start
     res = out.result
     f = res.tensions
-    path = figures.tension_figure(
-        ctx.folder / "tension_track.png",
+    fig = figures.tension_figure(
         t,
         f,
         spec.fmin,
         spec.fmax,
         f"{spec.name}: tensions along the desired track-xy path ({res.objective} objective)",
     )
+    path = figures.save(fig, ctx.folder / "tension_track.png")
     ok = res.optimal
     speed = float(np.max(np.linalg.norm(qd[:, :2], axis=1)))
     acc = float(np.max(np.linalg.norm(qdd[:, :2], axis=1)))
@@ -56,7 +56,11 @@ def tension_stage(ctx: StageContext, section: Section) -> None:
         )
     )
     section.blocks.append(
-        Figure(path.name, "Tensions along the path with the limits fmin and fmax (dotted, dashed).")
+        Figure(
+            path.name,
+            "Tensions along the path, one colour per cable. The axis is scaled to the tensions; "
+            "fmin and fmax are lines when near them and labelled arrows at the edge when far.",
+        )
     )
     rows = []
     for i in range(spec.num_cables):

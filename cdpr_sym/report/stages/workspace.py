@@ -63,12 +63,12 @@ def workspace_stage(ctx: StageContext, section: Section) -> None:
             "home": home[[0, 2]],
         },
     ]
-    path = figures.workspace_figure(
-        ctx.folder / "workspace.png",
+    fig = figures.workspace_figure(
         slices,
         f"{spec.name}: wrench-feasible workspace at the home orientation "
         f"(theta, phi, psi) = {vector(orientation)}",
     )
+    path = figures.save(fig, ctx.folder / "workspace.png")
     solver = TensionSolver(ctx.model)
     res = solver.solve(home)
     feasible = res.status_name(0) == "optimal"

@@ -1,0 +1,54 @@
+"""The figures of one closed-loop run (as the paper's Figs 6-13), as matplotlib Figures.
+
+:meth:`SimulationResult.plot <cdpr_sym.sim.closed_loop.SimulationResult.plot>` returns them and
+``cdpr-sym simulate --out DIR`` saves them (tracking.png, errors.png, tensions.png). No pyplot
+and no backend switch (:mod:`cdpr_sym.plotting`).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from cdpr_sym.plotting import COORDINATES, new_figure, plot_errors, plot_tensions
+
+UNITS = ("m", "m", "m", "rad", "rad", "rad")
+
+
+def result_figures(result: Any) -> dict[str, Any]:
+    """The figures of a :class:`~cdpr_sym.sim.closed_loop.SimulationResult`.
+
+    Returns
+    -------
+    dict
+        ``tracking``: desired and actual q per coordinate (3 x 2 axes, Figs 6-11);
+        ``errors``: the six error coordinates q_m - q, position [mm] and orientation [mrad]
+        on two axes; ``tensions``: the applied tensions, one colour per cable, with fmin and
+        fmax marked (Fig 13).
+    """
+    title = f"{result.robot}: {result.controller} on {result.scenario}"
+    tracking = new_figure(10, 8)
+    axes = tracking.subplots(3, 2, sharex=True)
+    for j, ax in enumerate(axes.T.ravel()):
+        ax.plot(result.t, result.q_ref[:, j], "k--", lw=1.2, label="desired")
+        ax.plot(result.t, result.q[:, j], "C0", lw=1.2, label="actual")
+        ax.set_ylabel(f"{COORDINATES[j]} [{UNITS[j]}]")
+        ax.grid(alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("t [s]")
+    axes[0, 0].legend(loc="best")
+    tracking.suptitle(title)
+    tracking.tight_layout()
+
+    errors = new_figure(10, 6)
+    pos, rot = errors.subplots(2, 1, sharex=True)
+    plot_errors(pos, rot, result.t, result.errors)
+    rot.set_xlabel("t [s]")
+    pos.set_title(f"{title}: tracking errors q_m - q")
+    errors.tight_layout()
+
+    tensions = new_figure(10, 4)
+    ax = tensions.subplots()
+    plot_tensions(ax, result.t[:-1], result.tensions, result.fmin, result.fmax)
+    ax.set_title(f"{title}: cable tensions")
+    tensions.tight_layout()
+    return {"tracking": tracking, "errors": errors, "tensions": tensions}
