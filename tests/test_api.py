@@ -7,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import cdpr_sym
@@ -107,3 +108,50 @@ def test_nothing_below_the_cli_imports_it() -> None:
         offenders += [f"{rel}: {m}" for m in found if _is_cli(m)]
     assert offenders == []
     assert len(list(PACKAGE.rglob("*.py"))) > 50  # the walk saw the package
+
+
+def test_sim_exports_the_api_lazily() -> None:
+    from cdpr_sym import sim
+    from cdpr_sym.sim import closed_loop, scenarios
+
+    assert sim.simulate is closed_loop.simulate
+    assert sim.SimulationResult is closed_loop.SimulationResult
+    assert sim.make_scenario is scenarios.make_scenario
+    assert {"simulate", "make_scenario", "SimulationResult"} <= set(sim.__all__) <= set(dir(sim))
+    assert "importlib" not in dir(sim)
+    with pytest.raises(AttributeError, match="no attribute 'nope'"):
+        sim.nope  # noqa: B018
+    code = (
+        "import sys, cdpr_sym.sim as s; s.make_scenario; "
+        "print(sorted({'casadi', 'cvxpy', 'matplotlib'} & set(sys.modules)))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
+
+
+@pytest.mark.parametrize("name", ["step-z", "step-psi", "track-xy"])
+def test_make_scenario_accepts_a_spec_or_a_home_pose(name: str) -> None:
+    from cdpr_sym.sim import make_scenario
+
+    spec = cdpr_sym.load_robot("cogiro")
+    times = np.linspace(0.0, 7.0, 15)
+    from_spec, from_pose = make_scenario(name, spec), make_scenario(name, list(spec.home))
+    assert from_spec.duration == from_pose.duration
+    for a, b in zip(from_spec.sample(times), from_pose.sample(times), strict=True):
+        assert np.array_equal(a, b)
+    q = from_spec.sample(times)[0]
+    if name.startswith("step-"):  # home plus 0.05 in the stepped coordinate, by hand
+        want = spec.home.copy()
+        want["xyz".find(name[-1]) if name[-1] in "xyz" else 5] += 0.05
+        assert np.allclose(q, want, rtol=0, atol=1e-15)
+    else:  # x = 0.1 sin(2 pi t / 10) around home
+        assert np.allclose(q[:, 0] - spec.home[0], 0.1 * np.sin(2 * np.pi * times / 10), atol=1e-15)
+        assert np.allclose(q[:, 2:], spec.home[2:], atol=0)
+
+
+@pytest.mark.parametrize("home", [[0.0, 0.0, 1.0], [0, 0, 1, 0, 0, float("nan")], "abc", None])
+def test_make_scenario_rejects_a_bad_home(home: object) -> None:
+    from cdpr_sym.sim import make_scenario
+
+    with pytest.raises(ValueError, match="home"):
+        make_scenario("step-x", home)  # type: ignore[arg-type]

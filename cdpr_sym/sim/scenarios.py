@@ -79,9 +79,12 @@ def make_scenario(name: str, home: RobotSpec | np.ndarray | Sequence[float]) -> 
     """
     if isinstance(home, RobotSpec):
         home = home.home
-    home = np.array(home, dtype=float)
+    try:
+        home = np.array(home, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"home: expected a RobotSpec or 6 finite numbers, got {home!r}") from None
     if home.shape != (6,) or not np.all(np.isfinite(home)):
-        raise ValueError(f"home: expected a RobotSpec or 6 finite numbers, got {home.shape}")
+        raise ValueError(f"home: expected a RobotSpec or 6 finite numbers, got {home.tolist()}")
     if name.startswith("step-") and name[5:] in STEP_COORDINATES:
         target = home.copy()
         target[STEP_COORDINATES.index(name[5:])] += STEP_SIZE
