@@ -8,6 +8,7 @@ The three real reports take about half a minute together: they share one compile
 from __future__ import annotations
 
 import contextlib
+import html
 import io
 import json
 import re
@@ -150,6 +151,36 @@ def test_quick_report_contents_come_from_the_computations(builtin_report) -> Non
     assert stages["hinf"]["data"]["riccati"]["solvable"] is True
     assert "hinf_region.png" in stages["hinf"]["figures"]
     assert "versions" in stages and "casadi" in stages["versions"]["summary"]
+
+
+FIGURE_MD = re.compile(r"!\[([^\]]*)\]\(([^)\s]+)\)\n\n\*(.+)\*\n")
+IMG_HTML = re.compile(r'<img src="data:image/png;base64,[^"]*" alt="([^"]*)"><figcaption>')
+
+
+def _whole_sentences(alt: str, caption: str) -> bool:
+    """``alt`` is the caption's opening sentences: it ends a sentence and the caption goes
+    on (if at all) with a space after it."""
+    caption = " ".join(caption.replace("[", "").replace("]", "").split())
+    body = alt if caption.startswith(alt) else alt[:-1]  # a full stop may have been added
+    rest = caption[len(body) :]
+    return alt.endswith((".", "!", "?")) and caption.startswith(body) and rest[:1] in ("", " ")
+
+
+def test_alt_texts_are_whole_sentences(builtin_report) -> None:
+    _status, out, _stdout, _stderr = builtin_report
+    md = (out / "index.md").read_text(encoding="utf-8")
+    figures = FIGURE_MD.findall(md)
+    assert len(figures) == len(IMAGE.findall(md)) >= 7  # every figure has its caption below
+    for alt, name, caption in figures:
+        assert _whole_sentences(alt, caption), (name, alt)
+        assert len(alt.split()) >= 5, (name, alt)  # says something, not a stub
+    page = (out / "index.html").read_text(encoding="utf-8")
+    alts = [html.unescape(a) for a in IMG_HTML.findall(page)]
+    assert alts == [alt for alt, _name, _caption in figures]  # the same alt in both
+    # the scanner itself rejects a cut alt text
+    assert not _whole_sentences("Tensions along the pa...", "Tensions along the path.")
+    assert not _whole_sentences("Tensions along the pa.", "Tensions along the path.")
+    assert _whole_sentences("One. Two.", "One. Two. Three.")
 
 
 def test_quick_report_on_a_robot_file_in_a_temporary_folder(cache: Path, tmp_path: Path) -> None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import base64
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -79,7 +80,7 @@ def test_markdown(tmp_path: Path) -> None:
     assert md.startswith("# Report <title>\n")
     assert "| pipe \\| here | 1 |" in md  # pipes in cells are escaped
     assert "|---|---:|" in md
-    assert "![a figure with brackets](fig.png)" in md
+    assert "![a figure with brackets.](fig.png)" in md  # alt: whole sentences
     assert "| 2 | [Second stage](#2-second-stage) | **FAILED** |" in md
     assert "## 2. Second stage\n\n**FAILED**: it broke: a < b" in md
     assert "Traceback" not in md  # the traceback is for the HTML only
@@ -225,13 +226,42 @@ def test_settings_presets() -> None:
     assert len(full.scenarios) == 7 and len(full.controllers) == 4
 
 
-def test_alt_text_is_cut_between_words() -> None:
-    from cdpr_sym.report.writers import ALT_LENGTH, _md_alt
+def test_alt_text_is_whole_sentences() -> None:
+    from cdpr_sym.report.writers import ALT_LENGTH, alt_text
 
-    caption = "Tracking [x-y] of the platform " + " ".join(f"word{k}" for k in range(60))
-    alt = _md_alt(caption)
-    assert len(alt) <= ALT_LENGTH and alt.endswith("...")
-    body = alt[:-3]
-    assert caption.replace("[", "").replace("]", "").startswith(body)
-    assert caption.replace("[", "").replace("]", "")[len(body)] == " "  # a whole word ends there
-    assert _md_alt("short [caption]\n here") == "short caption here"
+    first = "Tracking [x-y] of the platform " + " ".join(f"word{k}" for k in range(40)) + "."
+    caption = first + " A second sentence that does not fit. A third."
+    assert len(first) > ALT_LENGTH
+    # the first sentence whole even though it is longer than ALT_LENGTH, and nothing after it
+    assert alt_text(caption) == first.replace("[", "").replace("]", "")
+    short = "Short [caption]\n here; cables 1-8. Limits: fmin and fmax (dashed)."
+    assert alt_text(short) == "Short caption here; cables 1-8. Limits: fmin and fmax (dashed)."
+    # an abbreviation is not the end of a sentence
+    assert alt_text("First, e.g. 3 s, i.e. 3000 ms. " + "Y" * 170 + ".") == (
+        "First, e.g. 3 s, i.e. 3000 ms."
+    )
+    assert alt_text("no full stop") == "no full stop."
+    assert alt_text("Ends well!") == "Ends well!"
+
+
+REPORT_TIME = re.compile(
+    r"about (\d+) s[^(]*\(measured on 2 cores: (\d+) s with an empty compile cache, (\d+) s "
+    r"with a warm one, `?--quick`?\s+(\d+) s\)"
+)
+
+
+def test_readme_and_report_help_give_the_same_measured_time(
+    capsys: pytest.CaptureFixture,
+) -> None:
+    from cdpr_sym.cli import main
+
+    readme = (Path(__file__).parents[1] / "README.md").read_text(encoding="utf-8")
+    with pytest.raises(SystemExit) as stop:
+        main(["report", "--help"])
+    assert stop.value.code == 0
+    help_text = " ".join(capsys.readouterr().out.split())
+    in_readme = REPORT_TIME.findall(" ".join(readme.split()))
+    in_help = REPORT_TIME.findall(help_text)
+    assert len(in_readme) == 1 and in_help == in_readme, (in_readme, in_help)
+    about, cold, warm, quick = map(int, in_help[0])
+    assert about == cold and warm <= cold and quick <= cold

@@ -32,7 +32,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         epilog=(
             "Exit status: 0 every stage passed; 3 the report was written and some stage "
             "failed (its error is in the report); 2 bad input. A full report takes about 30 s "
-            "on two cores with an empty compile cache (24 s with a warm one), --quick 17 s."
+            "(measured on 2 cores: 30 s with an empty compile cache, 24 s with a warm one, "
+            "--quick 17 s)."
         ),
     )
     add_robot_argument(p, optional=True)

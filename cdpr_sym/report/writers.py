@@ -51,7 +51,7 @@ def _md_blocks(blocks: list[Any], out: list[str]) -> None:
             out += ["| " + " | ".join(_md_cell(c) for c in row) + " |" for row in block.rows]
             out.append("")
         elif isinstance(block, Figure):
-            out += [f"![{_md_alt(block.caption)}]({block.file})", "", f"*{block.caption}*", ""]
+            out += [f"![{alt_text(block.caption)}]({block.file})", "", f"*{block.caption}*", ""]
         elif isinstance(block, Code):
             fence = "````" if "```" in block.text else "```"
             out += [fence + "text", block.text.rstrip("\n"), fence, ""]
@@ -63,18 +63,34 @@ def _md_blocks(blocks: list[Any], out: list[str]) -> None:
             raise TypeError(f"unknown block {type(block).__name__}")
 
 
-#: Longest alt text of a Markdown image; longer captions are cut at a word boundary with "...".
-ALT_LENGTH = 120
+#: Alt texts take the caption's sentences while they fit in this many characters; the first
+#: sentence is always taken whole, however long (an alt text is never cut inside a sentence).
+ALT_LENGTH = 160
+#: A sentence ends at . ! or ? before a space and a capital, digit or bracket, except after
+#: an abbreviation (e.g. i.e. vs. cf.).
+_SENTENCE_END = re.compile(
+    r"(?<=[.!?])(?<!\be\.g\.)(?<!\bi\.e\.)(?<!\bvs\.)(?<!\bcf\.)\s+(?=[A-Z0-9(])"
+)
 
 
-def _md_alt(text: str) -> str:
-    """The caption as a one-line alt text without brackets, cut between words (never inside
-    one) to at most :data:`ALT_LENGTH` characters."""
-    clean = re.sub(r"[\[\]]", "", " ".join(text.split()))
-    if len(clean) <= ALT_LENGTH:
-        return clean
-    cut = clean[: ALT_LENGTH - 3].rsplit(" ", 1)[0].rstrip(" ,;:.")
-    return cut + "..."
+def alt_text(caption: str) -> str:
+    """The alt text of a figure: the caption on one line without brackets, as whole
+    sentences: the first, and the following ones while the text stays within
+    :data:`ALT_LENGTH` characters; it ends with a full stop (or ! or ?).
+
+    >>> alt_text("The robot [home]. Cables in colour.")
+    'The robot home. Cables in colour.'
+    >>> alt_text("A first sentence. " + "X" * 200 + ".")
+    'A first sentence.'
+    """
+    clean = re.sub(r"[\[\]]", "", " ".join(caption.split()))
+    sentences = _SENTENCE_END.split(clean) if clean else [""]
+    alt = sentences[0]
+    for sentence in sentences[1:]:
+        if len(alt) + 1 + len(sentence) > ALT_LENGTH:
+            break
+        alt += " " + sentence
+    return alt if alt.endswith((".", "!", "?")) else alt + "."
 
 
 def _status_md(section: Section) -> str:
@@ -179,7 +195,7 @@ def _html_blocks(blocks: list[Any], folder: Path, out: list[str]) -> None:
         elif isinstance(block, Figure):
             out.append(
                 f'<figure><img src="{_image_uri(folder, block.file)}" '
-                f'alt="{html.escape(block.caption)}"><figcaption>{_inline(block.caption)}'
+                f'alt="{html.escape(alt_text(block.caption))}"><figcaption>{_inline(block.caption)}'
                 "</figcaption></figure>"
             )
         elif isinstance(block, Code):
