@@ -36,7 +36,6 @@ import collections
 import os
 
 import numpy as np
-import pytest
 from scipy.optimize import linprog
 
 from cdpr_sym.errors import InputError
@@ -178,7 +177,7 @@ def boundary_pairs(solver: TensionSolver, poses: np.ndarray, verdicts: np.ndarra
     return np.vstack([a, b])
 
 
-def test_tension_solvers_property(capsys: pytest.CaptureFixture) -> None:
+def test_tension_solvers_property(summary_line) -> None:  # noqa: ANN001
     check = Checker()
     refused = 0
     closure = collections.Counter()
@@ -270,13 +269,13 @@ def test_tension_solvers_property(capsys: pytest.CaptureFixture) -> None:
             else:
                 closure["ambiguous"] += 1
             closure[bool(is_closure[i])] += 1
-    with capsys.disabled():
-        print(
-            f"\n[property] {N_ROBOTS} robots ({refused} refused as badly scaled), "
-            f"{'full' if FULL else 'default'} sample"
-        )
-        for key in sorted(check.counts, key=str):
-            print(f"[property]   {key}: {check.counts[key]}")
-        print(f"[property]   closure: {dict(closure)}")
+    # in pytest's terminal summary, not between its progress dots
+    summary_line(
+        f"[property] {N_ROBOTS} robots ({refused} refused as badly scaled), "
+        f"{'full' if FULL else 'default'} sample"
+    )
+    for key in sorted(check.counts, key=str):
+        summary_line(f"[property]   {key}: {check.counts[key]}")
+    summary_line(f"[property]   closure: {dict(closure)}")
     assert 0 < refused < N_ROBOTS
     assert check.counts["fast", OPTIMAL] > 0 and check.counts["fast", INFEASIBLE] > 0
