@@ -183,6 +183,22 @@ def test_alt_texts_are_whole_sentences(builtin_report) -> None:
     assert _whole_sentences("One. Two.", "One. Two. Three.")
 
 
+def _png_size(path: Path) -> tuple[int, int]:
+    data = path.read_bytes()[:24]
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and data[12:16] == b"IHDR"
+    return int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
+
+
+def test_closed_loop_figures_have_the_error_rows(builtin_report) -> None:
+    # steps.png: 6 steps in 3 columns, 2 rows of (response, |e_xyz|, |e_angles|), 6.6 in each;
+    # track_xy.png: positions and path over the three error axes (report/figures.py, 100 dpi)
+    _status, out, _stdout, _stderr = builtin_report
+    assert _png_size(out / "steps.png") == (1440, 1320)
+    assert _png_size(out / "track_xy.png") == (1400, 760)
+    md = (out / "index.md").read_text(encoding="utf-8")
+    assert "orientation error [mrad]" in md and "height error e_z [mm]" in md
+
+
 def test_quick_report_on_a_robot_file_in_a_temporary_folder(cache: Path, tmp_path: Path) -> None:
     robot = tmp_path / "my_robot.toml"
     shutil.copy(builtin_path("ipanema1"), robot)

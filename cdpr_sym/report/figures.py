@@ -114,8 +114,8 @@ def robot_figure(
     """
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-    fig = _figure(8.5, 6.4)
-    ax = fig.add_axes((0.0, 0.02, 0.66, 0.92), projection="3d")
+    fig = _figure(9.6, 6.4)
+    ax = fig.add_axes((0.0, 0.03, 0.6, 0.9), projection="3d")
     colours = cable_colours(len(anchors))
     every = np.vstack([anchors, attachments_base])
     frame_lo, frame_hi = every.min(axis=0), every.max(axis=0)
@@ -195,7 +195,7 @@ def _platform_inset(
     first stretch toward its anchor (as long as the platform is wide)."""
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-    inset = fig.add_axes((0.64, 0.3, 0.36, 0.5), projection="3d")
+    inset = fig.add_axes((0.64, 0.28, 0.34, 0.5), projection="3d")
     lo, hi = attachments_platform.min(axis=0), attachments_platform.max(axis=0)
     size = max(float(np.max(hi - lo)), 1e-3)
     inset.add_collection3d(
