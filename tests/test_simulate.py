@@ -259,8 +259,9 @@ def test_compiled_c_loop_equals_the_python_loop(robot, controller, scenario, opt
 
 def test_model_free_rnac_learns_gravity() -> None:
     """--model none (Q_cmd = M_nom u, no gravity compensation): the network learns the weight
-    itself; the platform sags first, then the error vanishes."""
-    res = run("cogiro", "rnac", "step-z", model="none", mismatch=0.2)
+    itself; the platform sags first, then the error vanishes (ideal drums: CoGiRo's [winch]
+    table, on by default, is switched off to isolate the learning)."""
+    res = run("cogiro", "rnac", "step-z", model="none", mismatch=0.2, winch=False)
     s = res.summary()
     assert s["max_error"][2] > 0.5  # the sag before the network has learned gravity
     assert np.asarray(s["final_error"])[:3].max() < 1e-3, s["final_error"]

@@ -3,12 +3,29 @@
 One control period dt (default 1 ms, zero-order hold):
 
 1. measure q (plus seeded Gaussian noise of standard deviation ``noise`` on q; q' exact);
-2. the controller's commanded generalised force Q_cmd from the measured state;
+2. the controller's commanded generalised force Q_cmd from the measured state, through its
+   nominal model (W(q) included: the controller knows the robot file's geometry);
 3. the wrench the cables must supply, w_c = H^-T Q_cmd (DESIGN.md);
 4. tensions with W f = w_c inside [fmin, fmax] (the tension module's solver); where none
    exist, the closest feasible tensions (least squares on W f - w_c within the bounds) and the
-   step counts as saturated; tensions outside [fmin, fmax] are never applied;
-5. one RK4 step of the true dynamics under those tensions.
+   step counts as saturated; commanded tensions outside [fmin, fmax] are never applied;
+5. one period of the true dynamics under those tensions (:mod:`cdpr_sym.sim.plant`: rigid
+   cables, with or without the drums' inertia and damping, or elastic cables on
+   torque-commanded drums).
+
+The plant and the controller's model are two robots: ``plant_spec`` (default: the robot
+file) against the file plus the model errors (``mismatch``, and the seeded draws of
+:mod:`cdpr_sym.sim.uncertainty`: mass, inertia, CoM for the controller, anchor and attachment
+positions for the plant).
+
+Plant honesty checks of every run: the actual cable forces (the drums' inertia and damping
+or the cables' elasticity included) are logged beside the commanded ones and counted against
+[fmin, fmax]; the platform's box must stay inside the anchors' frame
+(:mod:`cdpr_sym.sim.frame`): the first sample outside ends the run with the status
+``left-frame`` (the result holds the run up to that sample). The Python loop checks every
+sample as it goes; the C loop checks its logged states after the run (a run that also
+diverged or lost its tensions later is reported as ``left-frame`` at the earlier time, as the
+Python loop would).
 
 A run that cannot go on is a "no" (:class:`~cdpr_sym.errors.NoSolution`, exit 3), with the
 time and the reason: the state or the commanded wrench became non-finite (the simulation
@@ -24,15 +41,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cdpr_sym.control import CONTROLLERS, RNACGains, build_law
+from cdpr_sym.control import CONTROLLERS, RNACGains
 from cdpr_sym.errors import InputError, NoSolution
 from cdpr_sym.model import CdprModel
 from cdpr_sym.robot import RobotSpec
+from cdpr_sym.sim import parts as _parts
 from cdpr_sym.sim.buffered import BufferedFunction
-from cdpr_sym.sim.plant import Plant
+from cdpr_sym.sim.frame import FrameBox
+from cdpr_sym.sim.metrics import run_metrics
 from cdpr_sym.sim.scenarios import Scenario
-from cdpr_sym.sim.tension_stage import TensionStage
-from cdpr_sym.tension.problem import check_scale
+from cdpr_sym.sim.uncertainty import Uncertainty, draw, uncertainty_rng
+from cdpr_sym.tension.problem import BOUND_RTOL, check_scale, force_scale
 
 __all__ = ["CONTROLLERS", "SimulationResult", "nominal_spec", "simulate"]
 
@@ -61,13 +80,22 @@ class SimulationResult:
     q_ref, q : numpy.ndarray
         Desired and actual poses, shape (N + 1, 6).
     tensions : numpy.ndarray
-        Applied tensions during each period, shape (N, m).
+        Commanded tensions during each period, shape (N, m).
     saturated : numpy.ndarray
         Whether each period's wrench was outside the feasible set, shape (N,).
     weights : numpy.ndarray or None
         RBF weights after each period, shape (N, 6, l) (RNAC only).
     wall_seconds : float
         Wall time of the loop.
+    qd : numpy.ndarray or None
+        Actual rates q', shape (N + 1, 6).
+    actual_tensions : numpy.ndarray or None
+        The cable forces acting at the start of each period, shape (N, m): the commanded ones
+        plus the drums' inertia and damping terms, or the elastic cables' (equal to
+        ``tensions`` for rigid cables on ideal drums).
+    status : str
+        ``ok`` or ``left-frame`` (then N is the number of periods up to the first sample
+        outside the frame and ``message`` says when and where).
     """
 
     robot: str
@@ -84,19 +112,40 @@ class SimulationResult:
     weights: np.ndarray | None = None
     wall_seconds: float = 0.0
     options: dict = field(default_factory=dict)
+    qd: np.ndarray | None = None
+    actual_tensions: np.ndarray | None = None
+    status: str = "ok"
+    message: str = ""
 
     @property
     def errors(self) -> np.ndarray:
         """q_m - q at every sample, shape (N + 1, 6)."""
         return self.q_ref - self.q
 
+    def limit_violations(self) -> int:
+        """Periods whose actual cable forces leave [fmin, fmax] (by more than BOUND_RTOL of
+        the force scale)."""
+        if self.actual_tensions is None or len(self.actual_tensions) == 0:
+            return 0
+        tol = BOUND_RTOL * force_scale(self.fmin, self.fmax)
+        f = self.actual_tensions
+        out = (f < self.fmin - tol) | (f > self.fmax + tol) | ~np.isfinite(f)
+        return int(out.any(axis=1).sum())
+
+    def metrics(self) -> dict:
+        """The run's metrics (:func:`cdpr_sym.sim.metrics.run_metrics`) and its status."""
+        values = run_metrics(self.t, self.q_ref, self.q, self.tensions, self.saturated, self.dt)
+        return {**values, "status": self.status}
+
     def summary(self) -> dict:
         """The figures of ``cdpr-sym simulate --json``."""
         err = self.errors
         duration = float(self.t[-1])
         steps = len(self.saturated)
+        actual = self.tensions if self.actual_tensions is None else self.actual_tensions
         return {
             "robot": self.robot,
+            "status": self.status,
             "controller": self.controller,
             "scenario": self.scenario,
             "duration": duration,
@@ -110,6 +159,11 @@ class SimulationResult:
             "steps": steps,
             "wall_seconds": self.wall_seconds,
             "realtime_factor": duration / self.wall_seconds if self.wall_seconds > 0 else None,
+            **{k: v for k, v in self.metrics().items() if k != "status"},
+            "actual_tension_min": float(actual.min()) if actual.size else None,
+            "actual_tension_max": float(actual.max()) if actual.size else None,
+            "limit_violations": self.limit_violations(),
+            "message": self.message,
         }
 
 
@@ -145,7 +199,7 @@ def simulate(
     duration: float | None = None,
     dt: float = 1e-3,
     mismatch: float = 0.0,
-    winch: bool = False,
+    winch: bool | None = None,
     noise: float = 0.0,
     seed: int = 0,
     model: str = "nominal",
@@ -154,13 +208,18 @@ def simulate(
     exact_model: CdprModel | None = None,
     tension_backend: str = "auto",
     loop: str = "python",
+    plant_spec: RobotSpec | None = None,
+    uncertainty: Uncertainty | None = None,
+    cables: str = "rigid",
+    cache: _parts.Cache | None = None,
 ) -> SimulationResult:
     """Run one closed-loop simulation.
 
     Parameters
     ----------
     spec : RobotSpec
-        The true robot (the plant).
+        The robot file: the controller's model (before ``mismatch`` and ``uncertainty``) and,
+        unless ``plant_spec`` is given, the plant.
     controller : str
         ``rnac``, ``pd``, ``ctc`` or ``rnac-frozen``.
     scenario : Scenario
@@ -175,13 +234,14 @@ def simulate(
         Control period and RK4 step [s].
     mismatch : float
         D: the controller's model has mass and inertia times 1 + D and a CoM moved by D times
-        the platform's size.
-    winch : bool
-        Drum inertia and damping act in the plant (uncompensated).
+        the platform's size along (1, 1, 1)/sqrt(3).
+    winch : bool, optional
+        Drum inertia and damping act in the plant (uncompensated); default: when the plant
+        has a ``[winch]`` table.
     noise : float
         Standard deviation of the measurement noise on q.
     seed : int
-        Seed of the noise and of the initial network weights.
+        Seed of the noise, of the initial network weights and of the uncertainty draws.
     model : {"nominal", "none"}
         ``none`` drops the model from the RNAC (Q_cmd = M_nom u, M_nom constant diagonal).
     rbf_input : {"error", "state"}
@@ -189,25 +249,61 @@ def simulate(
     progress : callable, optional
         Called with the fraction done, about a hundred times.
     exact_model : CdprModel, optional
-        The true model if already built.
+        The plant's model if already built.
     tension_backend : {"auto", "c", "python"}
         The tension solver's implementation (see :class:`TensionStage`).
     loop : {"python", "c"}
         Run the loop in Python (casadi Function buffers + the C tension solver) or as one
         generated C function (:mod:`cdpr_sym.sim.compiled`, compiled once and cached).
+    plant_spec : RobotSpec, optional
+        The true robot when it is not ``spec`` (a sweep's perturbed robot); its limits are
+        the tension solver's.
+    uncertainty : Uncertainty, optional
+        Sizes of the model errors drawn with ``seed`` (:func:`cdpr_sym.sim.uncertainty.draw`):
+        mass, inertia and CoM of the controller's model, anchors and attachments of the
+        plant.
+    cables : {"rigid", "elastic"}
+        The plant's cables (``elastic``: EA from the robot file, drums commanded torques,
+        see :mod:`cdpr_sym.sim.plant`); the controller keeps the rigid model.
+    cache : callable, optional
+        ``cache(key, build)`` keeping built parts between calls (:mod:`cdpr_sym.sim.parts`).
     """
-    check_scale(spec)  # limits double precision cannot resolve: refused (InputError)
+    plant_base = spec if plant_spec is None else plant_spec
+    check_scale(plant_base)  # limits double precision cannot resolve: refused (InputError)
     gains = gains or RNACGains()
     duration = scenario.duration if duration is None else duration
     steps = int(round(duration / dt))
     if steps < 1:
         raise InputError(f"duration {duration} s is shorter than one period dt = {dt} s")
-    exact = exact_model or CdprModel(spec)
-    nominal = CdprModel(nominal_spec(spec, mismatch)) if mismatch else exact
-    law = build_law(
-        controller, nominal, exact, gains, P, model=model, rbf_input=rbf_input, seed=seed
+    if loop not in ("python", "c"):
+        raise ValueError(f"loop must be 'python' or 'c', got {loop!r}")
+    sizes = uncertainty or Uncertainty()
+    plant_robot, believed = plant_base, spec
+    if sizes.any:
+        geometry = {"anchors": sizes.anchors, "attachments": sizes.attachments}
+        plant_robot, _ = draw(plant_base, uncertainty_rng(seed), **geometry)
+        dynamics = {"mass": sizes.mass, "inertia": sizes.inertia, "com": sizes.com}
+        _, believed = draw(spec, uncertainty_rng(seed), **dynamics)
+    nominal = nominal_spec(believed, mismatch) if mismatch else believed
+    if winch is None:
+        winch = plant_robot.winch is not None
+    cache = cache or _parts.no_cache
+    built = _parts.build_parts(
+        plant_robot,
+        nominal,
+        controller,
+        gains,
+        P,
+        model=model,
+        rbf_input=rbf_input,
+        seed=seed,
+        winch=winch,
+        cables=cables,
+        dt=dt,
+        cache=cache,
+        exact_model=exact_model,
     )
-    plant_step = Plant(exact, winch=winch).step_function
+    law, plant = built.law, built.plant
     noise_q = measurement_noise(steps, noise, seed)
     options = {
         "mismatch": mismatch,
@@ -217,14 +313,20 @@ def simulate(
         "model": model,
         "rbf_input": rbf_input,
         "loop": loop,
+        "cables": cables,
+        **sizes.to_dict(),
     }
+    if cables == "elastic":
+        options["substeps"] = plant.substeps
+    frame = FrameBox(plant_robot)
     if loop == "c":
         return _simulate_compiled(
-            spec,
+            plant_robot,
             controller,
             scenario,
-            law,
-            plant_step,
+            _parts.compiled_loop(plant_robot, built, cache),
+            plant,
+            frame,
             steps,
             dt,
             noise_q,
@@ -232,40 +334,40 @@ def simulate(
             options,
             progress,
         )
-    if loop != "python":
-        raise ValueError(f"loop must be 'python' or 'c', got {loop!r}")
     ctrl = BufferedFunction(law.function)
-    plant = BufferedFunction(plant_step)
-    tension = TensionStage(spec, tension_backend, exact)
+    plant_fn = BufferedFunction(plant.step_function)
+    tension = _parts.tension_stage(plant_robot, tension_backend, built.exact, cache)
 
-    m = spec.num_cables
+    m = plant_robot.num_cables
     t_log = np.arange(steps + 1) * dt
-    q_log = np.empty((steps + 1, 6))
+    x_log = np.empty((steps + 1, 12))
     f_log = np.empty((steps, m))
+    fa_log = np.empty((steps, m))
     sat_log = np.zeros(steps, dtype=bool)
     w_log = np.empty((steps, 6, gains.neurons)) if law.rnac is not None else None
     n_weights = 6 * gains.neurons
 
     c_q, c_qd, c_ref, c_refd, c_refdd, c_theta, c_dt = ctrl.inputs
     c_wrench, c_w, c_theta_next = ctrl.outputs
-    p_x, p_f, p_dt = plant.inputs
-    (p_next,) = plant.outputs
+    p_x, p_f, p_dt = plant_fn.inputs
+    p_next, p_actual = plant_fn.outputs
     c_theta[:, 0] = law.theta0
     c_dt[...] = dt
     p_dt[...] = dt
-    x = np.hstack([spec.home, np.zeros(6)])
+    x = plant.initial_state(plant_robot.home)
     every = max(steps // 100, 1)
+    end, message = steps, ""
     start = time.perf_counter()
     ref_log, refd_log, refdd_log = scenario.sample(t_log)
     for k in range(steps):
-        q_log[k] = x[:6]
+        x_log[k] = x[:12]
         c_q[:, 0] = x[:6] + noise_q[k]
-        c_qd[:, 0] = x[6:]
+        c_qd[:, 0] = x[6:12]
         c_ref[:, 0], c_refd[:, 0], c_refdd[:, 0] = ref_log[k], refd_log[k], refdd_log[k]
         ctrl()
         c_theta[...] = c_theta_next
         if not (np.all(np.isfinite(c_wrench)) and np.all(np.isfinite(c_w))):
-            raise diverged(k * dt, q_log[: k + 1], "the commanded wrench w_c or W(q) is not finite")
+            raise diverged(k * dt, x_log[: k + 1], "the commanded wrench w_c or W(q) is not finite")
         try:
             f, saturated = tension(c_w, c_wrench)
         except NoSolution as exc:
@@ -275,62 +377,86 @@ def simulate(
             w_log[k] = c_theta[:n_weights, 0].reshape(6, -1)
         p_x[:, 0] = x
         p_f[:, 0] = f
-        plant()
+        plant_fn()
+        fa_log[k] = p_actual[:, 0]
         x = p_next[:, 0].copy()
         if not np.all(np.isfinite(x)):
-            raise diverged(k * dt, q_log[: k + 1], "the next state is not finite")
+            raise diverged(k * dt, x_log[: k + 1], "the next state is not finite")
+        exit_ = frame.first_exit(x[None, :6])
+        if exit_ is not None:
+            end, message = k + 1, _left_frame_message((k + 1) * dt, exit_[1])
+            break
         if progress is not None and k % every == 0:
             progress(k / steps)
     wall = time.perf_counter() - start
-    q_log[steps] = x[:6]
+    x_log[end] = x[:12]
     if progress is not None:
         progress(1.0)
     return SimulationResult(
-        robot=spec.name,
+        robot=plant_robot.name,
         controller=controller,
         scenario=scenario.name,
         dt=dt,
-        t=t_log,
-        q_ref=ref_log,
-        q=q_log,
-        tensions=f_log,
-        saturated=sat_log,
-        fmin=spec.fmin,
-        fmax=spec.fmax,
-        weights=w_log,
+        t=t_log[: end + 1],
+        q_ref=ref_log[: end + 1],
+        q=x_log[: end + 1, :6],
+        tensions=f_log[:end],
+        saturated=sat_log[:end],
+        fmin=plant_robot.fmin,
+        fmax=plant_robot.fmax,
+        weights=None if w_log is None else w_log[:end],
         wall_seconds=wall,
         options=options,
+        qd=x_log[: end + 1, 6:12],
+        actual_tensions=fa_log[:end],
+        status="ok" if end == steps else "left-frame",
+        message=message,
     )
 
 
-def _simulate_compiled(
-    spec, controller, scenario, law, plant_step, steps, dt, noise_q, neurons, options, progress
-) -> SimulationResult:
-    """The same loop as :func:`simulate`, run by the generated C of :mod:`compiled`."""
-    from cdpr_sym.sim.compiled import CompiledLoop
+def _left_frame_message(t: float, what: str) -> str:
+    return f"the simulation stopped at t = {t:.6g} s: {what}"
 
-    loop = CompiledLoop(spec, law, plant_step)
+
+def _simulate_compiled(
+    spec, controller, scenario, loop, plant, frame, steps, dt, noise_q, neurons, options, progress
+) -> SimulationResult:
+    """The same loop as :func:`simulate`, run by the generated C of :mod:`compiled`; the
+    frame is checked on the logged states afterwards (the module docstring)."""
     start = time.perf_counter()
-    refs = np.hstack(scenario.sample(np.arange(steps + 1) * dt))
-    x0 = np.hstack([spec.home, np.zeros(6)])
-    x_log, f_log, sat_log, w_log, _ = loop.run(x0, refs[:steps], noise_q, dt)
+    t_log = np.arange(steps + 1) * dt
+    refs = np.hstack(scenario.sample(t_log))
+    run = loop.run(plant.initial_state(spec.home), refs[:steps], noise_q, dt)
     wall = time.perf_counter() - start
+    end = run.last
+    exit_ = frame.first_exit(run.x_log[: end + 1, :6])
+    if exit_ is None and run.status != 0:
+        raise run.stop(dt)
+    message = ""
+    if exit_ is not None:
+        end = exit_[0]
+        message = _left_frame_message(end * dt, exit_[1])
     if progress is not None:
         progress(1.0)
     options = dict(options, compile_seconds=loop.compile_seconds)
+    w_log = run.w_log
     return SimulationResult(
         robot=spec.name,
         controller=controller,
         scenario=scenario.name,
         dt=dt,
-        t=np.arange(steps + 1) * dt,
-        q_ref=refs[:, :6].copy(),
-        q=x_log[:, :6].copy(),
-        tensions=f_log,
-        saturated=sat_log,
+        t=t_log[: end + 1],
+        q_ref=refs[: end + 1, :6].copy(),
+        q=run.x_log[: end + 1, :6].copy(),
+        tensions=run.f_log[:end],
+        saturated=run.sat_log[:end],
         fmin=spec.fmin,
         fmax=spec.fmax,
-        weights=None if w_log is None else w_log.reshape(steps, 6, neurons),
+        weights=None if w_log is None else w_log[:end].reshape(end, 6, neurons),
         wall_seconds=wall,
         options=options,
+        qd=run.x_log[: end + 1, 6:12].copy(),
+        actual_tensions=run.fa_log[:end],
+        status="ok" if exit_ is None else "left-frame",
+        message=message,
     )

@@ -8,11 +8,15 @@ CodeGenerator; the tension solver is the tension module's dual active-set method
 
     int cdpr_closed_loop(int steps, double dt, const double *x0, const double *theta0,
                          const double *refs, const double *noise, double *x_log,
-                         double *f_log, int *sat_log, double *w_log, double *theta_out);
+                         double *f_log, double *fa_log, int *sat_log, double *w_log,
+                         double *theta_out);
 
 ``refs`` holds (q_m, q_m', q_m'') per step (steps x 18), ``noise`` the measurement noise on q
-(steps x 6), ``x_log`` the states (steps + 1) x 12, ``f_log`` the tensions steps x m,
-``w_log`` the first ``n_log`` parameters of theta after each step (the RNAC weights) or NULL.
+(steps x 6), ``x_log`` the plant states (steps + 1) x nx (nx = 12, or 12 + 2m for the elastic
+plant, whose drum angles follow q and q'; the controller sees q and q' only), ``f_log`` the
+commanded tensions steps x m, ``fa_log`` the actual cable forces at the start of each period
+(the plant's ``f_actual``), ``w_log`` the first ``n_log`` parameters of theta after each step
+(the RNAC weights) or NULL.
 It returns 0; -(k + 1) when the commanded wrench, W(q) or the next state became non-finite at
 step k (``x_log`` holds the states up to step k); k + 1 when no checked tensions were found at
 step k (the C solver's status, see :data:`cdpr_sym.tension.csolver.STATUS_CODES`, was not 0,
@@ -25,6 +29,8 @@ from __future__ import annotations
 
 import ctypes
 import time
+from dataclasses import dataclass
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -38,6 +44,7 @@ from cdpr_sym.sim.tension_stage import SATURATION_MU
 LOOP_C = r"""
 /* ---- the closed loop (hand-written glue) ------------------------------------------------- */
 #define CL_M {M}
+#define CL_NX {NX}
 #define CL_NTHETA {NTHETA}
 #define CL_NLOG {NLOG}
 
@@ -85,19 +92,19 @@ static int cl_tensions(const double *w_mat, const double *wrench, double *f) {{
 
 CASADI_SYMBOL_EXPORT int cdpr_closed_loop(int steps, double dt, const double *x0,
     const double *theta0, const double *refs, const double *noise, double *x_log,
-    double *f_log, int *sat_log, double *w_log, double *theta_out) {{
+    double *f_log, double *fa_log, int *sat_log, double *w_log, double *theta_out) {{
   const casadi_real *arg[CL_SZ_ARG];
   casadi_real *res[CL_SZ_RES];
   casadi_int iw[CL_SZ_IW + 1];
   casadi_real work[CL_SZ_W + 1];
-  double x[12], x_next[12], q_meas[6], wrench[6], w_mat[6 * CL_M], f[CL_M];
+  double x[CL_NX], x_next[CL_NX], q_meas[6], wrench[6], w_mat[6 * CL_M], f[CL_M];
   double theta[CL_NTHETA], theta_next[CL_NTHETA];
   int k, i;
   memcpy(x, x0, sizeof x);
   memcpy(theta, theta0, sizeof theta);
   for (k = 0; k < steps; ++k) {{
     const double *ref = refs + 18 * k;
-    memcpy(x_log + 12 * k, x, sizeof x);
+    memcpy(x_log + CL_NX * k, x, sizeof x);
     for (i = 0; i < 6; ++i) q_meas[i] = x[i] + noise[6 * k + i];
     arg[0] = q_meas; arg[1] = x + 6; arg[2] = ref; arg[3] = ref + 6; arg[4] = ref + 12;
     arg[5] = theta; arg[6] = &dt;
@@ -113,14 +120,14 @@ CASADI_SYMBOL_EXPORT int cdpr_closed_loop(int steps, double dt, const double *x0
     memcpy(f_log + CL_M * k, f, sizeof f);
     if (w_log) memcpy(w_log + CL_NLOG * k, theta, sizeof(double) * CL_NLOG);
     arg[0] = x; arg[1] = f; arg[2] = &dt;
-    res[0] = x_next;
+    res[0] = x_next; res[1] = fa_log + CL_M * k;
     if (cl_plant(arg, res, iw, work, 0)) return -(k + 1);
-    for (i = 0; i < 12; ++i) {{
+    for (i = 0; i < CL_NX; ++i) {{
       if (!isfinite(x_next[i])) return -(k + 1);
       x[i] = x_next[i];
     }}
   }}
-  memcpy(x_log + 12 * steps, x, sizeof x);
+  memcpy(x_log + CL_NX * steps, x, sizeof x);
   memcpy(theta_out, theta, sizeof theta);
   return 0;
 }}
@@ -131,7 +138,9 @@ def _c_array(values: np.ndarray) -> str:
     return ", ".join(repr(float(v)) for v in values)
 
 
-def closed_loop_source(spec: RobotSpec, law: ControlLaw, plant_step: ca.Function) -> str:
+def closed_loop_source(
+    spec: RobotSpec, law: ControlLaw, plant_step: ca.Function, nx: int = 12
+) -> str:
     """The C source of the closed loop of one robot, control law and plant."""
     from cdpr_sym.tension.csolver import SOLVER_C
     from cdpr_sym.tension.fast import DEPENDENT_TOL, TOL
@@ -165,6 +174,7 @@ def closed_loop_source(spec: RobotSpec, law: ControlLaw, plant_step: ca.Function
     n_log = 6 * law.rnac.gains.neurons if law.rnac is not None else 0
     loop = LOOP_C.format(
         M=spec.num_cables,
+        NX=nx,
         NTHETA=law.theta0.size,
         NLOG=max(n_log, 1),
         LO=_c_array(spec.fmin),
@@ -188,17 +198,19 @@ class CompiledLoop:
     Parameters
     ----------
     spec : RobotSpec
-        The robot.
+        The robot whose limits the tension solver keeps (the plant's).
     law : ControlLaw
         The control law (its theta0 is the initial network).
-    plant_step : casadi.Function
-        The plant's RK4 step ``(x, f, dt) -> x_next``.
+    plant : Plant
+        The plant (:class:`cdpr_sym.sim.plant.Plant`): its step ``(x, f, dt) -> (x_next,
+        f_actual)`` and state size.
     """
 
-    def __init__(self, spec: RobotSpec, law: ControlLaw, plant_step: ca.Function) -> None:
+    def __init__(self, spec: RobotSpec, law: ControlLaw, plant: Any) -> None:
         self.spec = spec
         self.law = law
-        self.source = closed_loop_source(spec, law, plant_step)
+        self.nx = plant.nx
+        self.source = closed_loop_source(spec, law, plant.step_function, plant.nx)
         start = time.perf_counter()
         self.library, self.compile_seconds = compile_cached(
             self.source, "closed_loop", "closed-loop"
@@ -208,22 +220,21 @@ class CompiledLoop:
         fn = self._lib.cdpr_closed_loop
         vp = ctypes.c_void_p
         fn.restype = ctypes.c_int
-        fn.argtypes = [ctypes.c_int, ctypes.c_double] + [vp] * 9
+        fn.argtypes = [ctypes.c_int, ctypes.c_double] + [vp] * 10
         self._fn = fn
         self.n_log = 6 * law.rnac.gains.neurons if law.rnac is not None else 0
 
-    def run(
-        self, x0: np.ndarray, refs: np.ndarray, noise: np.ndarray, dt: float
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None, np.ndarray]:
-        """Run ``len(refs)`` steps; returns (x_log, f_log, sat_log, w_log, theta_end)."""
+    def run(self, x0: np.ndarray, refs: np.ndarray, noise: np.ndarray, dt: float) -> LoopRun:
+        """Run ``len(refs)`` steps (see :class:`LoopRun` for what a stopped run holds)."""
         steps = refs.shape[0]
         m = self.spec.num_cables
         refs = np.ascontiguousarray(refs, dtype=float)
         noise = np.ascontiguousarray(noise, dtype=float)
         x0 = np.ascontiguousarray(x0, dtype=float)
         theta0 = np.ascontiguousarray(self.law.theta0, dtype=float)
-        x_log = np.empty((steps + 1, 12))
+        x_log = np.full((steps + 1, self.nx), np.nan)
         f_log = np.empty((steps, m))
+        fa_log = np.empty((steps, m))
         sat = np.zeros(steps, dtype=np.intc)
         w_log = np.empty((steps, self.n_log)) if self.n_log else None
         theta_end = np.empty_like(theta0)
@@ -236,21 +247,48 @@ class CompiledLoop:
             noise.ctypes.data,
             x_log.ctypes.data,
             f_log.ctypes.data,
+            fa_log.ctypes.data,
             sat.ctypes.data,
             None if w_log is None else w_log.ctypes.data,
             theta_end.ctypes.data,
         )
-        if status < 0:
+        return LoopRun(status, x_log, f_log, fa_log, sat.astype(bool), w_log, theta_end)
+
+
+@dataclass
+class LoopRun:
+    """What :meth:`CompiledLoop.run` returns.
+
+    ``status`` is the C function's: 0 done; -(k + 1) diverged at step k, k + 1 no tensions
+    at step k (then ``x_log[: k + 1]`` holds the states up to step k). :meth:`stop` gives
+    the NoSolution of a stopped run.
+    """
+
+    status: int
+    x_log: np.ndarray
+    f_log: np.ndarray
+    fa_log: np.ndarray
+    sat_log: np.ndarray
+    w_log: np.ndarray | None
+    theta_end: np.ndarray
+
+    @property
+    def last(self) -> int:
+        """Index of the last state the run reached."""
+        if self.status == 0:
+            return self.x_log.shape[0] - 1
+        return abs(self.status) - 1
+
+    def stop(self, dt: float) -> NoSolution:
+        """The NoSolution of a run with a non-zero status."""
+        k = self.last
+        if self.status < 0:
             from cdpr_sym.sim.closed_loop import diverged
 
-            k = -status - 1  # x_log[k] is the last finite state
-            raise diverged(
-                k * dt, x_log[: k + 1], "the state, the commanded wrench or W(q) is not finite"
+            return diverged(
+                k * dt, self.x_log[: k + 1], "the state, the commanded wrench or W(q) is not finite"
             )
-        if status > 0:
-            raise NoSolution(
-                f"the simulation stopped at t = {(status - 1) * dt:.6g} s: no tensions found "
-                "(the tension solver and its closest-feasible fallback both failed; compiled "
-                "loop)"
-            )
-        return x_log, f_log, sat.astype(bool), w_log, theta_end
+        return NoSolution(
+            f"the simulation stopped at t = {k * dt:.6g} s: no tensions found (the tension "
+            "solver and its closest-feasible fallback both failed; compiled loop)"
+        )

@@ -1,39 +1,147 @@
 """The plant: the robot's true dynamics, integrated by fixed-step RK4 under zero-order hold.
 
-Without drums, q'' = M^-1 (H^T W f - C q' - G) (eq 23). With the ``[winch]`` table acting
-(NOTES.md, eqs 28-29 corrected), each drum obeys u_i = N_z theta_i'' + C theta_i' + r f_i with
-l_i' = -r theta_i'. The controller commands the motor torque u_i = r f_cmd,i for the tension
-f_cmd,i it wants, ignoring the drum, so the cable actually pulls with
-f_i = f_cmd,i + (N_z / r^2) l_i'' + (C / r^2) l_i', and with D = dL/dq = J H the platform obeys
+Three plants, one signature ``(x, f, dt) -> (x_next, f_actual)``: f the commanded tensions
+held over the period, f_actual the cable forces that actually act at the start of it.
 
-    (M + (N_z/r^2) D^T D) q'' = -D^T f_cmd - (N_z/r^2) D^T D' q' - (C/r^2) D^T D q' - C q' - G.
+``rigid`` (default)
+    Rigid cables, ideal drums: q'' = M^-1 (H^T W f - C q' - G) (eq 23); f_actual = f; the
+    state is x = [q; q'] (12).
+``rigid`` with ``winch=True``
+    The ``[winch]`` table acting (NOTES.md, eqs 28-29 corrected): each drum obeys
+    u_i = N_z theta_i'' + C theta_i' + r f_i with l_i' = -r theta_i'. The controller commands
+    the motor torque u_i = r f_cmd,i for the tension f_cmd,i it wants, ignoring the drum, so
+    the cable actually pulls with f_i = f_cmd,i + (N_z / r^2) l_i'' + (C / r^2) l_i', and with
+    D = dL/dq = J H the platform obeys
+
+        (M + (N_z/r^2) D^T D) q'' = -D^T f_cmd - (N_z/r^2) D^T D' q' - (C/r^2) D^T D q' - C q' - G.
+
+    The state is still [q; q'] (the drum angles follow the cable lengths).
+``elastic`` (issue 15 item 5; needs ``[winch]`` and EA)
+    Elastic straight cables between torque-commanded drums and the platform: the drums are
+    commanded torques, u_i = r f_cmd,i as above, and the drum angles become states,
+    x = [q; q'; theta; theta'] (12 + 2m). Cable i has the unstretched length
+    l0_i = L0_i - r theta_i (theta_i = 0 at the start, wound in for theta_i > 0) and pulls
+    with f_i = EA_i max(l_i - l0_i, 0) / l0_i (zero when slack); then
+
+        M q'' + C q' + G = -D^T f,        N_z theta_i'' = r f_cmd,i - C theta_i' - r f_i.
+
+    L0 is set so that the run starts in equilibrium: L0_i = l_i(home) / (1 + f0_i / EA_i)
+    with f0 the tensions of the static tension distribution at home (midpoint objective).
+    Length-commanded drums (a position servo) are not modelled: a robot without ``[winch]``
+    cannot run this plant.
+
+The elastic plant is stiff. Its fastest mode omega_max is taken from the linearisation at
+home, the generalised eigenproblem K v = omega^2 B v with B = blkdiag(M, N_z I) and
+K = [D^T k D, r D^T k; r k D, r^2 k], k = diag(EA_i / L0_i). Each period is split into
+n = ceil(dt omega_max / SUBSTEP_OMEGA_H) RK4 substeps, so that h omega_max <= 0.5: a factor
+5.7 inside RK4's stability limit on the imaginary axis (h omega <= 2 sqrt 2), which leaves
+room for cables up to about 30 times shorter than at home (omega grows as 1/sqrt(l0)), and
+an amplitude error of the fastest mode below (h omega)^6 / 144 = 1.1e-4 per substep.
 """
 
 from __future__ import annotations
+
+import math
 
 import casadi as ca
 import numpy as np
 
 from cdpr_sym.model import CdprModel
 
+__all__ = ["CABLE_PLANTS", "SUBSTEP_OMEGA_H", "Plant"]
+
+CABLE_PLANTS = ("rigid", "elastic")
+#: Largest h omega_max of an elastic plant's RK4 substep (module docstring).
+SUBSTEP_OMEGA_H = 0.5
+
+
+def _rk4(ode: ca.Function, nx: int, m: int) -> ca.Function:
+    """One RK4 step ``(x, f, h) -> x_next`` of ``ode(x, f)``."""
+    x, f, h = ca.SX.sym("x", nx), ca.SX.sym("f", m), ca.SX.sym("h")
+    k1 = ode(x, f)
+    k2 = ode(x + h / 2 * k1, f)
+    k3 = ode(x + h / 2 * k2, f)
+    k4 = ode(x + h * k3, f)
+    return ca.Function("rk4", [x, f, h], [x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
+
 
 class Plant:
-    """RK4 step of the true dynamics as one casadi.Function.
+    """RK4 step of the true dynamics as one casadi.Function (see the module docstring).
 
     Parameters
     ----------
     model : CdprModel
         The true model (the robot file's values).
     winch : bool
-        Let the drums' inertia and damping act (needs the robot's ``[winch]`` table).
+        Let the drums' inertia and damping act (needs the robot's ``[winch]`` table); implied
+        by ``cables="elastic"``.
+    cables : {"rigid", "elastic"}
+        The cable model of the plant.
+    dt : float
+        The control period the elastic plant's substeps are chosen for [s]; its step
+        refuses a longer dt.
+    f0 : numpy.ndarray, optional
+        Elastic plant: the tensions at the start (default: the static tension distribution
+        at home).
+
+    Attributes
+    ----------
+    step_function : casadi.Function
+        ``(x, f, dt) -> (x_next, f_actual)``.
+    nx : int
+        Size of the state.
+    substeps : int
+        RK4 substeps per period (1 for the rigid plants).
+    omega_max : float or None
+        The elastic plant's fastest mode at home [rad/s].
     """
 
-    def __init__(self, model: CdprModel, winch: bool = False) -> None:
+    def __init__(
+        self,
+        model: CdprModel,
+        winch: bool = False,
+        cables: str = "rigid",
+        dt: float = 1e-3,
+        f0: np.ndarray | None = None,
+    ) -> None:
         spec = model.spec
-        if winch and spec.winch is None:
+        if cables not in CABLE_PLANTS:
+            raise ValueError(f"cables must be one of {', '.join(CABLE_PLANTS)}, got {cables!r}")
+        if (winch or cables == "elastic") and spec.winch is None:
             raise ValueError(f"robot {spec.name} has no [winch] table")
         self.model = model
-        self.winch = winch
+        self.cables = cables
+        self.winch = winch or cables == "elastic"
+        self.dt = dt
+        self.omega_max: float | None = None
+        self.substeps = 1
+        m = spec.num_cables
+        if cables == "elastic":
+            ode, f_actual, self.x0_extra = self._elastic(model, f0)
+            self.nx = 12 + 2 * m
+            self.substeps = max(1, math.ceil(dt * self.omega_max / SUBSTEP_OMEGA_H))
+        else:
+            ode, f_actual = self._rigid(model, winch)
+            self.nx = 12
+            self.x0_extra = np.zeros(0)
+        self.ode = ode
+        self.actual_forces = f_actual
+        x, f, dt_sym = ca.SX.sym("x", self.nx), ca.SX.sym("f", m), ca.SX.sym("dt")
+        rk4 = _rk4(ode, self.nx, m)
+        n = self.substeps
+        if n == 1:
+            x_next = rk4(x, f, dt_sym)
+        else:
+            steps = rk4.mapaccum("substeps", n)
+            x_next = steps(x, ca.repmat(f, 1, n), ca.repmat(dt_sym / n, 1, n))[:, -1]
+        self.step_function = ca.Function(
+            "plant", [x, f, dt_sym], [x_next, f_actual(x, f)], ["x", "f", "dt"],
+            ["x_next", "f_actual"],
+        )  # fmt: skip
+
+    @staticmethod
+    def _rigid(model: CdprModel, winch: bool) -> tuple[ca.Function, ca.Function]:
+        spec = model.spec
         sym, ex = model.symbols, model.expressions
         q, qd, f = sym["q"], sym["qd"], sym["f"]
         if winch:
@@ -45,19 +153,74 @@ class Plant:
             mass = ex["M"] + k_n * d.T @ d
             rhs = -d.T @ f - k_n * d.T @ d_dot_qd - k_c * d.T @ (d @ qd) - ex["C_qd"] - ex["G"]
             qdd = ca.solve(mass, rhs)
+            actual = f + k_n * (d @ qdd + d_dot_qd) + k_c * (d @ qd)
         else:
             qdd = ca.substitute(ex["qdd"], sym["w_ext"], ca.DM.zeros(6))
+            actual = f
         x = ca.vertcat(q, qd)
         ode = ca.Function("ode", [x, f], [ca.vertcat(qd, qdd)])
-        dt = ca.SX.sym("dt")
-        k1 = ode(x, f)
-        k2 = ode(x + dt / 2 * k1, f)
-        k3 = ode(x + dt / 2 * k2, f)
-        k4 = ode(x + dt * k3, f)
-        x_next = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        self.ode = ode
-        self.step_function = ca.Function("rk4", [x, f, dt], [x_next], ["x", "f", "dt"], ["x_next"])
+        return ode, ca.Function("f_actual", [x, f], [actual])
+
+    def _elastic(self, model: CdprModel, f0: np.ndarray | None):
+        from cdpr_sym.cables.properties import axial_stiffness
+
+        spec = model.spec
+        assert spec.winch is not None
+        if spec.winch.inertia <= 0:
+            raise ValueError(
+                f"robot {spec.name}: the elastic plant needs drums with inertia > 0 "
+                f"(winch.inertia = {spec.winch.inertia:g}): torque-commanded drums"
+            )
+        m = spec.num_cables
+        ea = axial_stiffness(spec)
+        if f0 is None:
+            f0 = _home_tensions(spec)
+        l_home = model.lengths(spec.home)
+        self.L0 = l_home / (1 + np.asarray(f0, dtype=float) / ea)
+        self.EA = ea
+        r, n_z, c_d = spec.winch.radius, spec.winch.inertia, spec.winch.damping
+        sym, ex = model.symbols, model.expressions
+        q, qd, f_cmd = sym["q"], sym["qd"], sym["f"]
+        th, thd = ca.SX.sym("theta", m), ca.SX.sym("theta_d", m)
+        l0 = ca.DM(self.L0) - r * th
+        tension = ca.DM(ea) * ca.fmax(ex["lengths"] - l0, 0) / l0
+        qdd_fn = ca.Function("qdd", [q, qd, sym["f"], sym["w_ext"]], [ex["qdd"]])
+        qdd = qdd_fn(q, qd, tension, ca.DM.zeros(6))
+        thdd = (r * f_cmd - c_d * thd - r * tension) / n_z
+        x = ca.vertcat(q, qd, th, thd)
+        ode = ca.Function("ode", [x, f_cmd], [ca.vertcat(qd, qdd, thd, thdd)])
+        # the fastest mode of the linearisation at home (module docstring)
+        from scipy.linalg import eigh
+
+        d = np.array(model.functions["length_jacobian"](spec.home))
+        k = np.diag(ea / self.L0)
+        stiff = np.block([[d.T @ k @ d, r * d.T @ k], [r * k @ d, r * r * k]])
+        inertia = np.block(
+            [
+                [model.mass_matrix(spec.home), np.zeros((6, m))],
+                [np.zeros((m, 6)), n_z * np.eye(m)],
+            ]
+        )
+        self.omega_max = float(np.sqrt(max(eigh(stiff, inertia, eigvals_only=True).max(), 0.0)))
+        return ode, ca.Function("f_actual", [x, f_cmd], [tension]), np.zeros(2 * m)
+
+    def initial_state(self, q0: np.ndarray) -> np.ndarray:
+        """The state at rest at the pose q0 (drum angles 0)."""
+        return np.hstack([q0, np.zeros(6), self.x0_extra])
 
     def step(self, x: np.ndarray, f: np.ndarray, dt: float) -> np.ndarray:
-        """State [q; q'] after one RK4 step of length dt with tensions f held constant."""
-        return np.array(self.step_function(x, f, dt)).ravel()
+        """State after one period of length dt with commanded tensions f held constant."""
+        if self.cables == "elastic" and dt > self.dt * (1 + 1e-12):
+            raise ValueError(f"dt {dt} s is longer than the {self.dt} s the substeps are for")
+        return np.array(self.step_function(x, f, dt)[0]).ravel()
+
+
+def _home_tensions(spec) -> np.ndarray:
+    """The static tension distribution at home (midpoint objective), or the midpoints when
+    home is not wrench-feasible."""
+    from cdpr_sym.tension.solver import TensionSolver
+
+    res = TensionSolver(spec).solve(spec.home)
+    if res.status_name(0) == "optimal":
+        return np.asarray(res.tensions[0], dtype=float)
+    return 0.5 * (spec.fmin + spec.fmax)

@@ -13,7 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from cdpr_sym.robot import RobotSpec, _Validator
+from cdpr_sym.robot import RobotSpec
+from cdpr_sym.sim.uncertainty import validate_spec
 from cdpr_sym.sweep.fields import ROBOT_FIELDS
 from cdpr_sym.sweep.sampling import DIRECTIONS, run_stream
 
@@ -85,12 +86,3 @@ def perturb_robot(
         changes["winch"] = winch
     new = dataclasses.replace(spec, **changes)
     return validate_spec(new)
-
-
-def validate_spec(spec: RobotSpec) -> RobotSpec:
-    """Re-validate a spec built in memory with the robot file's validator; returns the
-    validated copy (same values)."""
-    doc = spec.to_dict()
-    if not doc["description"]:
-        doc.pop("description")
-    return _Validator(spec.source).robot(doc)
