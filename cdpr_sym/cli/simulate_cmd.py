@@ -50,6 +50,91 @@ def non_negative_float(text: str) -> float:
     return value
 
 
+def add_plant_arguments(p: argparse.ArgumentParser) -> None:
+    """The plant's options: its cables and the model errors drawn with --seed."""
+    g = p.add_argument_group(
+        "plant and model errors (drawn with --seed; see cdpr_sym/sim/uncertainty.py)"
+    )
+    g.add_argument(
+        "--cables",
+        choices=["rigid", "elastic"],
+        default="rigid",
+        help="the plant's cables: rigid (default) or elastic (EA from the robot file, on "
+        "torque-commanded drums: needs [winch]); the controller keeps the rigid model",
+    )
+    g.add_argument(
+        "--mass-error",
+        type=non_negative_float,
+        default=0.0,
+        metavar="E",
+        help="controller's mass x (1 +- E), random sign (E < 1)",
+    )
+    g.add_argument(
+        "--inertia-error",
+        type=non_negative_float,
+        default=0.0,
+        metavar="E",
+        help="controller's inertia x (1 +- E), random sign (E < 1)",
+    )
+    g.add_argument(
+        "--com-error",
+        type=non_negative_float,
+        default=0.0,
+        metavar="M",
+        help="controller's CoM off by M [m] in a random direction",
+    )
+    g.add_argument(
+        "--anchor-error",
+        type=non_negative_float,
+        default=0.0,
+        metavar="M",
+        help="each anchor of the plant off by M [m] in a random direction (unknown to the "
+        "controller)",
+    )
+    g.add_argument(
+        "--attachment-error",
+        type=non_negative_float,
+        default=0.0,
+        metavar="M",
+        help="each attachment of the plant off by M [m] in a random direction",
+    )
+
+
+def plant_options(args: argparse.Namespace, spec) -> dict:
+    """The keyword arguments of ``simulate`` from the plant options, checked (InputError)."""
+    from cdpr_sym.errors import InputError
+    from cdpr_sym.sim.uncertainty import Uncertainty
+
+    for flag in ("mass_error", "inertia_error"):
+        if getattr(args, flag) >= 1:
+            raise InputError(
+                f"--{flag.replace('_', '-')}: expected a number in [0, 1), got "
+                f"{getattr(args, flag)}"
+            )
+    if args.cables == "elastic":
+        if spec.winch is None or spec.winch.inertia <= 0:
+            raise InputError(
+                f"--cables elastic: robot {spec.name} ({spec.source}) has no [winch] table with "
+                "inertia > 0 (the elastic plant's drums are commanded torques)"
+            )
+        from cdpr_sym.cables.properties import axial_stiffness
+
+        try:
+            axial_stiffness(spec)
+        except InputError as exc:
+            raise InputError(f"--cables elastic: {exc}") from None
+        if args.winch is False:
+            raise InputError("--cables elastic: the drums always act (drop --no-winch)")
+    sizes = Uncertainty(
+        mass=args.mass_error,
+        inertia=args.inertia_error,
+        com=args.com_error,
+        anchors=args.anchor_error,
+        attachments=args.attachment_error,
+    )
+    return {"cables": args.cables, "uncertainty": sizes}
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``simulate`` subcommand."""
     p = sub.add_parser(
@@ -87,7 +172,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="D",
         help="controller's mass and inertia x (1 + D), its CoM moved by D x platform size",
     )
-    p.add_argument("--winch", action="store_true", help="drum inertia/damping act in the plant")
+    p.add_argument(
+        "--winch",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="drum inertia/damping act in the plant (default: when the robot has [winch])",
+    )
     p.add_argument(
         "--noise", type=non_negative_float, default=0.0, metavar="SIGMA", help="noise on q"
     )
@@ -133,6 +223,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         default="python",
         help="run the loop in Python (default) or as one generated, compiled C function",
     )
+    add_plant_arguments(p)
     p.add_argument("--out", metavar="DIR", help="write CSV logs and PNG figures into DIR")
     p.add_argument("--force", action="store_true", help="write into a non-empty --out DIR")
     add_json_argument(p)
@@ -165,6 +256,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--winch: robot {spec.name} ({spec.source}) has no [winch] table")
     if args.mismatch <= -1:
         raise InputError(f"--mismatch: expected D > -1 (mass x (1 + D) > 0), got {args.mismatch}")
+    plant = plant_options(args, spec)
     design = check_design(args.k1, args.k2, args.kappa, args.rho2, args.Q, lmi=False, rho_min=False)
     if not design.holds:
         raise InputError("the controller design is rejected: " + "; ".join(design.reasons))
@@ -218,8 +310,10 @@ def run(args: argparse.Namespace) -> int:
         rbf_input=args.rbf_input,
         progress=progress,
         loop=args.loop,
+        **plant,
     )
     summary = result.summary()
+    code = 0 if result.status == "ok" else 3
     files = []
     if out is not None:
         from cdpr_sym.atomic import staged_folder
@@ -232,7 +326,9 @@ def run(args: argparse.Namespace) -> int:
         if files:
             doc["files"] = files
         print_json(doc)
-        return 0
+        if code:
+            print(f"cdpr-sym simulate: {result.message}", file=sys.stderr)
+        return code
     names = ["x", "y", "z", "theta", "phi", "psi"]
     print(
         f"{spec.name}: {summary['controller']} on {summary['scenario']}, "
@@ -249,12 +345,19 @@ def run(args: argparse.Namespace) -> int:
     print(
         f"wall {summary['wall_seconds']:.2f} s, real-time factor {summary['realtime_factor']:.1f}"
     )
+    print(
+        f"actual cable forces {summary['actual_tension_min']:.4g} .. "
+        f"{summary['actual_tension_max']:.4g} N, periods outside the limits "
+        f"{summary['limit_violations']}"
+    )
     for f in files:
         print(f"wrote {f}")
+    if code:
+        print(f"cdpr-sym simulate: {result.message}", file=sys.stderr)
     if summary["saturated_steps"]:
         print(
             f"cdpr-sym simulate: note: {summary['saturated_steps']} steps needed a wrench "
             "outside the feasible set; the closest feasible tensions were applied",
             file=sys.stderr,
         )
-    return 0
+    return code

@@ -382,8 +382,9 @@ def simulate(
         x = p_next[:, 0].copy()
         if not np.all(np.isfinite(x)):
             raise diverged(k * dt, x_log[: k + 1], "the next state is not finite")
-        exit_ = frame.first_exit(x[None, :6])
-        if exit_ is not None:
+        if not frame.inside(x):
+            exit_ = frame.first_exit(x[None, :6])
+            assert exit_ is not None
             end, message = k + 1, _left_frame_message((k + 1) * dt, exit_[1])
             break
         if progress is not None and k % every == 0:

@@ -37,16 +37,26 @@ class FrameBox:
     def __init__(self, spec: RobotSpec) -> None:
         b = spec.attachments
         self.corners = np.array(list(itertools.product(*zip(b.min(0), b.max(0), strict=True))))
+        self._mid = 0.5 * (b.min(0) + b.max(0))
+        self._half = 0.5 * (b.max(0) - b.min(0))
         lo, hi = spec.anchors.min(0), spec.anchors.max(0)
         home = self.extent(spec.home[None])
         self.lo = np.where(home[0, 0] < lo, -np.inf, lo)
         self.hi = np.where(home[0, 1] > hi, np.inf, hi)
 
     def extent(self, q: np.ndarray) -> np.ndarray:
-        """Lowest and highest corner per axis at poses q (N, 6+): shape (N, 2, 3)."""
+        """Lowest and highest corner per axis at poses q (N, 6+): shape (N, 2, 3), as
+        c + R m -+ |R| h with m and h the box's centre and half sizes (exact for a box)."""
         q = np.atleast_2d(np.asarray(q, dtype=float))
-        pts = q[:, None, 0:3] + np.einsum("nij,kj->nki", rotations(q[:, 3:6]), self.corners)
-        return np.stack([pts.min(1), pts.max(1)], axis=1)
+        rot = rotations(q[:, 3:6])
+        centre = q[:, 0:3] + rot @ self._mid
+        half = np.abs(rot) @ self._half
+        return np.stack([centre - half, centre + half], axis=1)
+
+    def inside(self, q: np.ndarray) -> bool:
+        """Whether the box at the one pose q (6+,) is inside the frame (NaN: inside)."""
+        lo, hi = self.extent(q[None, :6])[0]
+        return not (np.any(lo < self.lo) or np.any(hi > self.hi))
 
     def first_exit(self, q: np.ndarray) -> tuple[int, str] | None:
         """(index of the first pose whose box leaves the frame, what left), or None.

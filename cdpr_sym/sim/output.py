@@ -43,15 +43,26 @@ def _write(path: Path, header: list[str], rows: np.ndarray) -> Path:
 
 
 def _trajectory_csv(result: SimulationResult, path: Path) -> Path:
+    """t, the reference q_m, the actual q, and the actual q' (columns xd ... psid)."""
     header = ["t"] + [f"{c}_ref" for c in COORDINATES] + COORDINATES
-    return _write(path, header, np.column_stack([result.t, result.q_ref, result.q]))
+    columns = [result.t, result.q_ref, result.q]
+    if result.qd is not None:
+        header += [f"{c}d" for c in COORDINATES]
+        columns.append(result.qd)
+    return _write(path, header, np.column_stack(columns))
 
 
 def _tensions_csv(result: SimulationResult, path: Path) -> Path:
+    """t (start of each period), the commanded tensions f1..fm, the saturation flag, and the
+    actual cable forces f1_actual..fm_actual at the start of the period (drums' inertia and
+    damping or the elastic cables included)."""
     m = result.tensions.shape[1]
     header = ["t"] + [f"f{i}" for i in range(1, m + 1)] + ["saturated"]
-    rows = np.column_stack([result.t[:-1], result.tensions, result.saturated.astype(float)])
-    return _write(path, header, rows)
+    columns = [result.t[:-1], result.tensions, result.saturated.astype(float)]
+    if result.actual_tensions is not None:
+        header += [f"f{i}_actual" for i in range(1, m + 1)]
+        columns.append(result.actual_tensions)
+    return _write(path, header, np.column_stack(columns))
 
 
 def _weights_csv(result: SimulationResult, path: Path) -> Path:

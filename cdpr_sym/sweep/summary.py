@@ -86,7 +86,8 @@ def summarize(folder: str | Path, *, figures: bool = True) -> dict[str, Any]:
     table, meta = read_results(folder)
     task = meta["task"]
     status = np.array(table.column("status").to_pylist())
-    counts = {s: int(np.sum(status == s)) for s in ("ok", "no", "error")}
+    kinds = ("ok", "left-frame", "no", "error") if task == "simulate" else ("ok", "no", "error")
+    counts = {s: int(np.sum(status == s)) for s in kinds}
     counts["missing"] = int(meta["runs"]) - len(status)
     ok = status == "ok"
     series = metric_series(table, task)
@@ -139,7 +140,7 @@ def _markdown(doc: dict[str, Any], meta: dict[str, Any]) -> str:
         "",
         f"- robot: {meta['robot'] or '(none)'}; runs: {doc['runs']} "
         f"({meta['samples']} samples per grid point, seed {meta['seed']})",
-        f"- ok {c['ok']}, no {c['no']}, error {c['error']}, missing {c['missing']}",
+        "- " + ", ".join(f"{k} {v}" for k, v in c.items()),
         f"- run time (sum of the runs' own times): {doc['seconds']['runs']:.3f} s",
         f"- study digest: `{meta['digest'][:16]}`",
         "",

@@ -2,7 +2,9 @@
 
 Each task maps (robot, options) to ``(status, message, metrics)`` with the metric names of
 the matching command's ``--json`` (:data:`METRICS`). ``ok`` is a valid answer, ``no`` a valid
-"no" (:class:`cdpr_sym.errors.NoSolution`, an infeasible pose, a design that does not hold)
+"no" (:class:`cdpr_sym.errors.NoSolution`, an infeasible pose, a design that does not hold),
+``left-frame`` a simulation whose platform left the anchors' frame (its metrics are those of
+the run up to that time)
 and any other exception is ``error`` with its message: a run that raises is recorded, never
 retried.
 
@@ -43,6 +45,16 @@ METRICS: dict[str, dict[str, str]] = {
         "steps": "int",
         "wall_seconds": "float",
         "realtime_factor": "float",
+        "position_rms": "float",
+        "position_max": "float",
+        "orientation_rms": "float",
+        "orientation_max": "float",
+        "steady_state_error": "float",
+        "tension_rate_rms": "float",
+        "saturated_fraction": "float",
+        "actual_tension_min": "float",
+        "actual_tension_max": "float",
+        "limit_violations": "int",
     },
     "tension": {"w_c": "list", "tensions": "list", "residual": "float"},
     "workspace": {"poses": "int", "inside": "int", "fraction": "float"},
@@ -177,7 +189,7 @@ def _simulate(spec: RobotSpec, base: RobotSpec, opts: dict) -> Outcome:
     scenario = make_scenario(opts["scenario"], base.home)
     result = simulate_run(spec, base, opts, gains, design.P, scenario, cached)
     summary = result.summary()
-    return "ok", "", {k: summary[k] for k in METRICS["simulate"]}
+    return result.status, result.message, {k: summary[k] for k in METRICS["simulate"]}
 
 
 # -- tension ----------------------------------------------------------------------------------
