@@ -204,10 +204,10 @@ def test_simulate_cli_json_and_files(tmp_path: Path, capsys: pytest.CaptureFixtu
     rows = list(csv.reader((out / "trajectory.csv").open()))
     assert rows[0][:2] == ["t", "x_ref"] and len(rows) == 1002
     final = np.array([float(v) for v in rows[-1][1:]])
-    err = np.abs(final[:6] - final[6:])
+    err = np.abs(final[:6] - final[6:12])  # then q' (tests/test_simulate_plant.py)
     np.testing.assert_allclose(err, doc["final_error"], rtol=1e-8, atol=1e-12)
     t_rows = list(csv.reader((out / "tensions.csv").open()))
-    assert t_rows[0] == ["t"] + [f"f{i}" for i in range(1, 9)] + ["saturated"]
+    assert t_rows[0][:10] == ["t"] + [f"f{i}" for i in range(1, 9)] + ["saturated"]
     f = np.array([[float(v) for v in r[1:9]] for r in t_rows[1:]])
     assert f.min() == pytest.approx(doc["tension_min"], rel=1e-8)
 
