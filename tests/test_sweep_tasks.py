@@ -259,3 +259,51 @@ def test_robot_parameters_perturb_the_plant_not_the_controller():
     py, c = run_one(loops, 0), run_one(loops, 1)
     np.testing.assert_allclose(py["rms_error"], c["rms_error"], rtol=1e-9, atol=1e-14)
     np.testing.assert_allclose(py["final_error"], c["final_error"], rtol=1e-9, atol=1e-14)
+
+
+def test_uncertainty_options_are_parameters_and_left_frame_is_a_row():
+    """A grid over anchor_error with mass_error fixed: each row equals simulate() with the
+    same Uncertainty and seed (the metrics to 1e-12), the rows differ; a platform falling out
+    of the frame gives a left-frame row with the metrics of the run up to that time."""
+    from cdpr_sym.control import RNACGains
+    from cdpr_sym.robust import check_design
+    from cdpr_sym.sim.closed_loop import simulate
+    from cdpr_sym.sim.scenarios import make_scenario
+    from cdpr_sym.sim.uncertainty import Uncertainty
+
+    study = parse_study(
+        'task = "simulate"\nrobot = "ipanema1"\n[options]\nduration = 0.2\ncontroller = "pd"\n'
+        "seed = 5\nmass_error = 0.1\n[parameters.anchor_error]\nvalues = [0.0, 0.01]\n",
+        "u.toml",
+    )
+    d = check_design(lmi=False, rho_min=False)
+    rows = [run_one(study, i) for i in range(2)]
+    for row, anchors in zip(rows, (0.0, 0.01), strict=True):
+        ref = simulate(
+            study.robot,
+            "pd",
+            make_scenario("step-z", study.robot.home),
+            P=d.P,
+            gains=RNACGains(Q=d.Q),
+            duration=0.2,
+            seed=5,
+            uncertainty=Uncertainty(mass=0.1, anchors=anchors),
+        ).summary()
+        assert row["status"] == "ok", row["message"]
+        for key in ("position_rms", "orientation_max", "tension_rate_rms", "steady_state_error"):
+            assert row[key] == pytest.approx(ref[key], rel=1e-12, abs=1e-15), key
+    assert rows[0]["position_rms"] != rows[1]["position_rms"]
+
+    # fmax 20 N cannot hold the 25 kg platform: it falls through the frame's floor z = 0
+    study = parse_study(
+        'task = "simulate"\nrobot = "ipanema1"\n[options]\nduration = 1.0\ncontroller = "pd"\n'
+        "[parameters.fmax]\nvalues = [20.0]\n",
+        "fall.toml",
+    )
+    row = run_one(study, 0)
+    assert row["status"] == "left-frame" and "z = " in row["message"], row["message"]
+    assert 0 < row["steps"] < 1000 and row["position_max"] > 0.9, (
+        row["steps"],
+        row["position_max"],
+    )
+    assert row["saturated_fraction"] == 1.0

@@ -31,8 +31,9 @@ seed only (``simulate`` without a fixed ``seed``).
 
 Options per task (defaults as on the command line):
 
-- ``simulate``: controller, scenario, duration, dt, mismatch, winch, noise, seed, model,
-  rbf_input, k1, k2, kappa, rho2, Q (4 numbers), eta, neurons, centre_span, loop.
+- ``simulate``: controller, scenario, duration, dt, mismatch, winch, cables, mass_error,
+  inertia_error, com_error, anchor_error, attachment_error, noise, seed, model, rbf_input, k1,
+  k2, kappa, rho2, Q (4 numbers), eta, neurons, centre_span, loop.
 - ``tension``: q, qd, qdd, wrench (6 numbers each), objective, method.
 - ``workspace``: x, y, z (``[min, max, n]``, required), orientation (3 numbers), criterion.
 - ``hinf``: k1, k2, kappa, rho2, Q, P (4 numbers each), rtol.
