@@ -83,7 +83,8 @@ def _save(fig, path: Path) -> Path:
 
 def plot_result(result: SimulationResult, folder: Path) -> list[Path]:
     """Desired vs actual per coordinate (Figs 6-11), tracking errors, and the tensions with
-    their limits (Fig 13), as tracking.png, errors.png and tensions.png."""
+    their limits (Fig 13; the actual cable forces dashed where they differ from the
+    commanded ones), as tracking.png, errors.png and tensions.png."""
     from matplotlib.figure import Figure  # no pyplot: no global backend or figure state
 
     title = f"{result.robot}: {result.controller} on {result.scenario}"
@@ -113,14 +114,18 @@ def plot_result(result: SimulationResult, folder: Path) -> list[Path]:
 
     fig = Figure(figsize=(10, 4))
     ax = fig.subplots()
+    actual = result.actual_tensions
+    shown = actual is not None and not np.array_equal(actual, result.tensions)
     for i in range(result.tensions.shape[1]):
-        ax.plot(result.t[:-1], result.tensions[:, i], lw=1, label=f"f{i + 1}")
+        ax.plot(result.t[:-1], result.tensions[:, i], f"C{i % 10}", lw=1, label=f"f{i + 1}")
+        if shown:
+            ax.plot(result.t[:-1], actual[:, i], f"C{i % 10}", lw=0.6, ls="--")
     ax.axhline(float(result.fmin.min()), color="r", ls=":", label="fmin")
     ax.axhline(float(result.fmax.max()), color="r", ls="--", label="fmax")
     ax.set_xlabel("t [s]")
     ax.set_ylabel("tension [N]")
     ax.grid(alpha=0.3)
     ax.legend(ncol=5, fontsize=8)
-    ax.set_title(f"{title}: cable tensions")
+    ax.set_title(f"{title}: cable tensions" + (" (dashed: actual forces)" if shown else ""))
     files.append(_save(fig, folder / "tensions.png"))
     return files

@@ -271,6 +271,12 @@ class _StudyValidator:
                     )
             if options.get("winch"):
                 raise self.fail("options.winch", f"robot {robot.name} has no [winch] table")
+            if options.get("cables") == "elastic":
+                raise self.fail(
+                    "options.cables",
+                    f"robot {robot.name} has no [winch] table (elastic cables hang on "
+                    "torque-commanded drums)",
+                )
         study = Study(
             source=self.source,
             task=task,
