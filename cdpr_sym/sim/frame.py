@@ -43,6 +43,8 @@ class FrameBox:
         home = self.extent(spec.home[None])
         self.lo = np.where(home[0, 0] < lo, -np.inf, lo)
         self.hi = np.where(home[0, 1] > hi, np.inf, hi)
+        radius = float(np.linalg.norm(self.corners, axis=1).max())
+        self._sure = ((self.lo + radius).tolist(), (self.hi - radius).tolist())
 
     def extent(self, q: np.ndarray) -> np.ndarray:
         """Lowest and highest corner per axis at poses q (N, 6+): shape (N, 2, 3), as
@@ -54,7 +56,12 @@ class FrameBox:
         return np.stack([centre - half, centre + half], axis=1)
 
     def inside(self, q: np.ndarray) -> bool:
-        """Whether the box at the one pose q (6+,) is inside the frame (NaN: inside)."""
+        """Whether the box at the one pose q (6+,) is inside the frame (NaN: inside).
+
+        A point c farther than the box's circumscribed radius from every side is inside at
+        any orientation; only nearer ones are checked corner by corner."""
+        if all(lo <= float(c) <= hi for c, lo, hi in zip(q[:3], *self._sure, strict=True)):
+            return True
         lo, hi = self.extent(q[None, :6])[0]
         return not (np.any(lo < self.lo) or np.any(hi > self.hi))
 
