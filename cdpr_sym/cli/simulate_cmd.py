@@ -100,6 +100,19 @@ def add_plant_arguments(p: argparse.ArgumentParser) -> None:
     )
 
 
+JSON_KEYS = (
+    "--json keys: command, robot, status (ok; left-frame: the platform's box left the anchors' "
+    "frame, exit 3, the run up to then), controller, scenario, duration, dt, rms_error, "
+    "max_error, final_error (per coordinate), tension_min, tension_max (commanded), "
+    "saturated_steps, steps, wall_seconds, realtime_factor, position_rms, position_max [m], "
+    "orientation_rms, orientation_max [rad, rotation angle], steady_state_error [m, last 10 %], "
+    "tension_rate_rms [N/s], saturated_fraction, actual_tension_min, actual_tension_max [N, "
+    "drums or elastic cables included], limit_violations (periods with an actual force outside "
+    "[fmin, fmax]), message, files, seconds. --out writes trajectory.csv (q_ref, q, q'), "
+    "tensions.csv (commanded, saturated, actual), weights.csv (RNAC) and figures."
+)
+
+
 def plant_options(args: argparse.Namespace, spec) -> dict:
     """The keyword arguments of ``simulate`` from the plant options, checked (InputError)."""
     from cdpr_sym.errors import InputError
@@ -224,6 +237,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="run the loop in Python (default) or as one generated, compiled C function",
     )
     add_plant_arguments(p)
+    p.epilog = JSON_KEYS
     p.add_argument("--out", metavar="DIR", help="write CSV logs and PNG figures into DIR")
     p.add_argument("--force", action="store_true", help="write into a non-empty --out DIR")
     add_json_argument(p)
