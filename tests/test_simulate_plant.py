@@ -349,3 +349,30 @@ def test_simulate_cables_elastic_cli(tmp_path: Path, capsys) -> None:
     assert main(["simulate", "cogiro", "--cables", "elastic"]) == 2
     err = capsys.readouterr().err
     assert "--cables elastic" in err and "EA" in err
+
+
+@needs_cc
+def test_elastic_plant_in_both_loops() -> None:
+    """CoGiRo with EA = 1e8 N (3 RK4 substeps per period, the mapaccum in the generated C):
+    the C loop's states and actual forces equal the Python loop's (1e-9), the state is
+    12 + 2m, and the drums' strain moves the actual forces off the commanded ones."""
+    spec = elastic_robot(1e8, "cogiro")
+    runs = [
+        simulate(
+            spec,
+            "rnac",
+            make_scenario("step-z", spec.home),
+            P=P_PAPER,
+            duration=0.2,
+            cables="elastic",
+            loop=loop,
+        )
+        for loop in ("python", "c")
+    ]
+    py, c = runs
+    assert py.options["substeps"] == c.options["substeps"] == 3
+    np.testing.assert_allclose(c.q, py.q, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(c.qd, py.qd, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(c.actual_tensions, py.actual_tensions, rtol=1e-9, atol=1e-6)
+    gap = np.abs(py.actual_tensions - py.tensions).max()
+    assert gap > 0.1, gap

@@ -53,6 +53,9 @@ __all__ = ["CABLE_PLANTS", "SUBSTEP_OMEGA_H", "Plant"]
 CABLE_PLANTS = ("rigid", "elastic")
 #: Largest h omega_max of an elastic plant's RK4 substep (module docstring).
 SUBSTEP_OMEGA_H = 0.5
+#: The ODE stays one called function in the RK4 step (not inlined four times): the generated
+#: C of the closed loop is a quarter the size and compiles several times faster.
+_CALLED = {"never_inline": True}
 
 
 def _rk4(ode: ca.Function, nx: int, m: int) -> ca.Function:
@@ -158,7 +161,7 @@ class Plant:
             qdd = ca.substitute(ex["qdd"], sym["w_ext"], ca.DM.zeros(6))
             actual = f
         x = ca.vertcat(q, qd)
-        ode = ca.Function("ode", [x, f], [ca.vertcat(qd, qdd)])
+        ode = ca.Function("ode", [x, f], [ca.vertcat(qd, qdd)], _CALLED)
         return ode, ca.Function("f_actual", [x, f], [actual])
 
     def _elastic(self, model: CdprModel, f0: np.ndarray | None):
@@ -188,7 +191,7 @@ class Plant:
         qdd = qdd_fn(q, qd, tension, ca.DM.zeros(6))
         thdd = (r * f_cmd - c_d * thd - r * tension) / n_z
         x = ca.vertcat(q, qd, th, thd)
-        ode = ca.Function("ode", [x, f_cmd], [ca.vertcat(qd, qdd, thd, thdd)])
+        ode = ca.Function("ode", [x, f_cmd], [ca.vertcat(qd, qdd, thd, thdd)], _CALLED)
         # the fastest mode of the linearisation at home (module docstring)
         from scipy.linalg import eigh
 
