@@ -132,8 +132,9 @@ def test_slack_cable_pulls_nothing() -> None:
 def test_large_EA_recovers_the_rigid_plant_with_drums() -> None:
     """Started with the rigid plant's actual forces (a consistent start), the elastic plant
     tends to the rigid plant with drums as O(1/EA): the q difference after 0.1 s falls by
-    7 to 14 per decade of EA from 1e7 to 1e9 (9.5, 10.7, 10.3 measured). (From an
-    inconsistent start, an initial layer of the fast mode leaves O(EA^-1/2).)"""
+    7 to 14 per decade of EA from 1e7 to 1e9 (3.0e-7, 2.7e-8, 2.5e-9 m: ratios 11.2 and 10.6
+    measured; 9.3 from 1e6). (From an inconsistent start, an initial layer of the fast mode
+    leaves O(EA^-1/2).)"""
     base = elastic_robot(1e7)
     rigid = Plant(CdprModel(base), winch=True)
     m = base.num_cables
