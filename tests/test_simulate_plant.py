@@ -350,6 +350,11 @@ def test_simulate_cables_elastic_cli(tmp_path: Path, capsys) -> None:
     assert main(["simulate", "cogiro", "--cables", "elastic"]) == 2
     err = capsys.readouterr().err
     assert "--cables elastic" in err and "EA" in err
+    assert main(["simulate", "ipanema1", "--mass-error", "1"]) == 2
+    assert "--mass-error" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as stop:  # argparse refuses it
+        main(["simulate", "ipanema1", "--anchor-error", "-0.001"])
+    assert stop.value.code == 2 and "--anchor-error" in capsys.readouterr().err
 
 
 @needs_cc

@@ -368,6 +368,12 @@ def run(args: argparse.Namespace) -> int:
         print(f"wrote {f}")
     if code:
         print(f"cdpr-sym simulate: {result.message}", file=sys.stderr)
+    if summary["limit_violations"]:
+        print(
+            f"cdpr-sym simulate: note: in {summary['limit_violations']} periods an actual cable "
+            "force (drums or elastic cables included) was outside [fmin, fmax]",
+            file=sys.stderr,
+        )
     if summary["saturated_steps"]:
         print(
             f"cdpr-sym simulate: note: {summary['saturated_steps']} steps needed a wrench "
