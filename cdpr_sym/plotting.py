@@ -89,6 +89,7 @@ def plot_tensions(
     fmax: float | Sequence[float] | np.ndarray,
     *,
     legend: bool = True,
+    actual: np.ndarray | None = None,
 ) -> dict[str, str]:
     """Tensions against time, one colour per cable, scaled to the tensions, with the limits.
 
@@ -109,6 +110,10 @@ def plot_tensions(
         Lower and upper limits [N], one value or one per cable.
     legend : bool
         Add a legend (one entry per cable and per limit) to the right of the axes.
+    actual : numpy.ndarray, optional
+        (K, m) forces the cables actually pull with (drums' inertia and damping, elastic
+        cables), drawn dashed in the cable's colour when they differ from ``tensions``; the
+        view and the limit marks cover them too.
 
     Returns
     -------
@@ -121,6 +126,11 @@ def plot_tensions(
     colours = cable_colours(m)
     for i in range(m):
         ax.plot(t, tensions[:, i], color=colours[i], lw=1.0, label=f"cable {i + 1}")
+    if actual is not None and not np.array_equal(actual, tensions):
+        actual = np.asarray(actual, dtype=float).reshape(tensions.shape)
+        for i in range(m):
+            ax.plot(t, actual[:, i], color=colours[i], lw=0.7, ls="--", gid="actual")
+        tensions = np.vstack([tensions, actual])
     lows = np.unique(np.broadcast_to(np.asarray(fmin, dtype=float), (m,)))
     highs = np.unique(np.broadcast_to(np.asarray(fmax, dtype=float), (m,)))
     lo, hi = _tension_view(tensions, (float(lows.min()), float(highs.max())))

@@ -128,13 +128,30 @@ def test_pid_removes_the_gravity_offset_that_pd_leaves(robot: str):
     """step-z, mismatch 0.2 (the nominal model's weight 20 % off), 20 s, paper gains: the PD
     sags by the uncompensated weight, 0.2 g / k_p = 0.51 m on the robots where it does not
     saturate; the PID's integral removes it (final position error < 1 mm; measured < 1e-6 m
-    on the four built-in robots)."""
-    pid = run(robot, "pid", "step-z", mismatch=0.2, loop="c").summary()
-    pd = run(robot, "pd", "step-z", mismatch=0.2, loop="c").summary()
+    on the four built-in robots). Rigid platform and cables without drums (``winch=False``):
+    the drums add no constant force, only inertia and damping, which slow the transient (see
+    the next test)."""
+    pid = run(robot, "pid", "step-z", mismatch=0.2, loop="c", winch=False).summary()
+    pd = run(robot, "pd", "step-z", mismatch=0.2, loop="c", winch=False).summary()
     final_pid = float(np.max(pid["final_error"][:3]))
     final_pd = float(np.max(pd["final_error"][:3]))
     assert final_pid < 1e-3, f"{robot}: pid final position error {final_pid:.3e} m"
     assert final_pd > 0.1, f"{robot}: pd final position error {final_pd:.3e} m"
+
+
+@needs_cc
+def test_pid_removes_the_offset_with_cogiros_drums_more_slowly():
+    """CoGiRo with its [winch] drums acting (the default): the PID's error still goes to zero,
+    more slowly with the drums' inertia and damping on the soft paper gains (measured: 2.5 mm
+    after 20 s, 0.78 mm after 40 s), while the PD keeps its offset."""
+    result = run("cogiro", "pid", "step-z", mismatch=0.2, loop="c", duration=40.0)
+    assert result.options["winch"] is True
+    pid = result.summary()
+    pd = run("cogiro", "pd", "step-z", mismatch=0.2, loop="c", duration=40.0).summary()
+    final_pid = float(np.max(pid["final_error"][:3]))
+    final_pd = float(np.max(pd["final_error"][:3]))
+    assert final_pid < 1e-3, f"cogiro with drums: pid final position error {final_pid:.3e} m"
+    assert final_pd > 0.1, f"cogiro with drums: pd final position error {final_pd:.3e} m"
 
 
 @pytest.fixture(scope="module")

@@ -204,10 +204,10 @@ def test_simulate_cli_json_and_files(tmp_path: Path, capsys: pytest.CaptureFixtu
     rows = list(csv.reader((out / "trajectory.csv").open()))
     assert rows[0][:2] == ["t", "x_ref"] and len(rows) == 1002
     final = np.array([float(v) for v in rows[-1][1:]])
-    err = np.abs(final[:6] - final[6:])
+    err = np.abs(final[:6] - final[6:12])  # then q' (tests/test_simulate_plant.py)
     np.testing.assert_allclose(err, doc["final_error"], rtol=1e-8, atol=1e-12)
     t_rows = list(csv.reader((out / "tensions.csv").open()))
-    assert t_rows[0] == ["t"] + [f"f{i}" for i in range(1, 9)] + ["saturated"]
+    assert t_rows[0][:10] == ["t"] + [f"f{i}" for i in range(1, 9)] + ["saturated"]
     f = np.array([[float(v) for v in r[1:9]] for r in t_rows[1:]])
     assert f.min() == pytest.approx(doc["tension_min"], rel=1e-8)
 
@@ -259,8 +259,9 @@ def test_compiled_c_loop_equals_the_python_loop(robot, controller, scenario, opt
 
 def test_model_free_rnac_learns_gravity() -> None:
     """--model none (Q_cmd = M_nom u, no gravity compensation): the network learns the weight
-    itself; the platform sags first, then the error vanishes."""
-    res = run("cogiro", "rnac", "step-z", model="none", mismatch=0.2)
+    itself; the platform sags first, then the error vanishes (ideal drums: CoGiRo's [winch]
+    table, on by default, is switched off to isolate the learning)."""
+    res = run("cogiro", "rnac", "step-z", model="none", mismatch=0.2, winch=False)
     s = res.summary()
     assert s["max_error"][2] > 0.5  # the sag before the network has learned gravity
     assert np.asarray(s["final_error"])[:3].max() < 1e-3, s["final_error"]

@@ -24,7 +24,8 @@ wrong: ``simulate --mismatch``); M, C, G the exact one. The laws (:data:`CONTROL
   model), Q_cmd = M^(q) (q_m'' + k_p e + k_d e' + k_i z) + C^ q' + G^;
 - ``ctc``: computed torque with the nominal model, Q_cmd = M^ (q_m'' + k_d e' + k_p e) + C^ q'
   + G^ (the fair computed torque);
-- ``ctc-exact``: the same with the exact model, an oracle (no real controller knows it).
+- ``ctc-exact``: the same with the exact model, dynamics and geometry (its W for the tension
+  distribution), an oracle (no real controller knows it).
 
 The gains come from one rule for all (:class:`~cdpr_sym.control.catalog.LawOptions` ``gains``,
 derived in :mod:`cdpr_sym.control.tuning`): with ``paper`` the PD-type laws use the RNAC's
@@ -175,6 +176,8 @@ def build_law(
     q_ref, qd_ref, qdd_ref = ca.SX.sym("q_ref", 6), ca.SX.sym("qd_ref", 6), ca.SX.sym("qdd_ref", 6)
     dt = ca.SX.sym("dt")
     nom = _terms(nominal, q, qd)
+    # the oracle knows the plant's geometry too: its W (anchors, attachments) is the exact one
+    geometry = _terms(exact, q, qd) if name == "ctc-exact" else nom
     mass_diag = ca.DM(np.diag(nominal.mass_matrix(home)))
     e, e_d = q_ref - q, qd_ref - qd
     rnac, offset = None, None
@@ -210,11 +213,11 @@ def build_law(
         if name == "pd":
             force = mass_diag * v + nom["G"]
         else:
-            terms = _terms(exact, q, qd) if name == "ctc-exact" else nom
+            terms = geometry
             force = terms["M"] @ (qdd_ref + v) + terms["C_qd"] + terms["G"]
     fname = f"law_{name.replace('-', '_')}"
     inputs = [q, qd, q_ref, qd_ref, qdd_ref, theta, dt]
-    outputs = [nom["H_inv_T"] @ force, nom["W"], theta_next]
+    outputs = [geometry["H_inv_T"] @ force, geometry["W"], theta_next]
     if options.velocity != "exact" or options.delay:
         core = ca.Function(fname + "_core", inputs, outputs)
         inputs, outputs = with_sensing(

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 from cdpr_sym.plotting import COORDINATES, new_figure, plot_errors, plot_tensions
 
 UNITS = ("m", "m", "m", "rad", "rad", "rad")
@@ -48,7 +50,9 @@ def result_figures(result: Any) -> dict[str, Any]:
 
     tensions = new_figure(10, 4)
     ax = tensions.subplots()
-    plot_tensions(ax, result.t[:-1], result.tensions, result.fmin, result.fmax)
-    ax.set_title(f"{title}: cable tensions")
+    actual = getattr(result, "actual_tensions", None)
+    plot_tensions(ax, result.t[:-1], result.tensions, result.fmin, result.fmax, actual=actual)
+    shown = actual is not None and not np.array_equal(actual, result.tensions)
+    ax.set_title(f"{title}: cable tensions" + (" (dashed: actual forces)" if shown else ""))
     tensions.tight_layout()
     return {"tracking": tracking, "errors": errors, "tensions": tensions}

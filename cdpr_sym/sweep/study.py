@@ -31,9 +31,10 @@ seed only (``simulate`` without a fixed ``seed``).
 
 Options per task (defaults as on the command line):
 
-- ``simulate``: controller, scenario, duration, dt, mismatch, winch, noise, seed, model,
-  rbf_input, k1, k2, kappa, rho2, Q (4 numbers), eta, neurons, centre_span, gains, bandwidth,
-  velocity, velocity_tau, delay, rbf_scale (2 numbers), rbf_init, loop.
+- ``simulate``: controller, scenario, duration, dt, mismatch, winch, cables, mass_error,
+  inertia_error, com_error, anchor_error, attachment_error, noise, seed, model, rbf_input, k1,
+  k2, kappa, rho2, Q (4 numbers), eta, neurons, centre_span, gains, bandwidth, velocity,
+  velocity_tau, delay, rbf_scale (2 numbers), rbf_init, loop.
 - ``tension``: q, qd, qdd, wrench (6 numbers each), objective, method.
 - ``workspace``: x, y, z (``[min, max, n]``, required), orientation (3 numbers), criterion.
 - ``hinf``: k1, k2, kappa, rho2, Q, P (4 numbers each), rtol.
@@ -271,6 +272,12 @@ class _StudyValidator:
                     )
             if options.get("winch"):
                 raise self.fail("options.winch", f"robot {robot.name} has no [winch] table")
+            if options.get("cables") == "elastic":
+                raise self.fail(
+                    "options.cables",
+                    f"robot {robot.name} has no [winch] table (elastic cables hang on "
+                    "torque-commanded drums)",
+                )
         study = Study(
             source=self.source,
             task=task,
