@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import shutil
+
 import numpy as np
 import pytest
 
@@ -58,3 +60,41 @@ def test_default_parameters_reproduce_the_robot():
     np.testing.assert_array_equal(para.p0, parameter_vector(spec))
     M = np.array(para.functions["mass_matrix"](spec.home, para.p0))
     np.testing.assert_allclose(M, CdprModel(spec).mass_matrix(spec.home), rtol=1e-13, atol=1e-13)
+
+
+@pytest.mark.parametrize("controller", ["rnac", "pid-ff", "ctc-exact"])
+@pytest.mark.parametrize("loop", ["python", "c"])
+def test_parametric_closed_loop_equals_the_built_one_and_shares_its_parts(controller, loop):
+    """simulate(parametric=True) with model errors drawn (mass, inertia, CoM of the
+    controller's model; anchors and attachments of the plant) and a mismatch gives the
+    closed loop of the robots built one by one to 1e-12 m and 1e-9 N, and a second draw
+    (another seed) reuses the same law, plant and compiled loop: no new part is built."""
+    from cdpr_sym.control import RNACGains
+    from cdpr_sym.robust import check_design
+    from cdpr_sym.sim import make_scenario, simulate
+    from cdpr_sym.sim.uncertainty import Uncertainty
+
+    if loop == "c" and shutil.which("cc") is None:
+        pytest.skip("the C loop needs a C compiler")
+    g = RNACGains()
+    P = check_design(g.k1, g.k2, g.kappa, g.rho2, g.Q).riccati.P
+    spec = load_robot("ipanema1")
+    sizes = Uncertainty(mass=0.2, inertia=0.2, com=0.01, anchors=0.005, attachments=0.002)
+    store: dict = {}
+
+    def cache(key, build):
+        if key not in store:
+            store[key] = build()
+        return store[key]
+
+    common = dict(P=P, duration=0.5, uncertainty=sizes, mismatch=0.1, loop=loop)
+    scenario = make_scenario("track-xy", spec)
+    ref = simulate(spec, controller, scenario, seed=3, **common)
+    got = simulate(spec, controller, scenario, seed=3, parametric=True, cache=cache, **common)
+    assert got.options["parametric"] and not ref.options["parametric"]
+    assert np.max(np.abs(got.q - ref.q)) <= 1e-12
+    assert np.max(np.abs(got.tensions - ref.tensions)) <= 1e-9
+    parts = {k for k in store if k[0] in ("law", "plant", "loop-c", "parametric-model")}
+    other = simulate(spec, controller, scenario, seed=4, parametric=True, cache=cache, **common)
+    assert {k for k in store if k[0] in ("law", "plant", "loop-c", "parametric-model")} == parts
+    assert np.max(np.abs(other.q - got.q)) > 1e-7  # another draw: another plant

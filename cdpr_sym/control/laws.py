@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -79,6 +80,10 @@ class ControlLaw:
         The options the law was built with.
     centre_offset : numpy.ndarray or None
         The offset of the initial centres (``rbf_input="state"``).
+    parameters : slice or None
+        Where theta holds the models' parameter vectors when the law was built on
+        :class:`~cdpr_sym.parametric.ParametricModel` s: the nominal model's ``p``, then (for
+        ``ctc-exact``) the exact model's (:meth:`with_parameters` sets them).
     """
 
     name: str
@@ -90,6 +95,7 @@ class ControlLaw:
     linear: PidGains | None = None
     options: LawOptions = dataclasses.field(default_factory=LawOptions)
     centre_offset: np.ndarray | None = None
+    parameters: slice | None = None
 
     @property
     def neurons(self) -> int:
@@ -104,23 +110,47 @@ class ControlLaw:
         net = self.rnac.initial_theta(self.centre_offset, seed)
         return np.concatenate([net, self.theta0[net.size :]])
 
+    def with_parameters(self, nominal: np.ndarray, exact: np.ndarray | None = None) -> ControlLaw:
+        """The law with the models' parameter vectors ``nominal`` (and ``exact``, used by
+        ``ctc-exact`` only) in its initial state; the law must be parametric."""
+        if self.parameters is None:
+            raise ValueError("the law was not built on parametric models")
+        values = np.asarray(nominal, dtype=float)
+        if self.name == "ctc-exact":
+            if exact is None:
+                raise ValueError("ctc-exact needs the exact model's parameters")
+            values = np.concatenate([values, np.asarray(exact, dtype=float)])
+        theta0 = self.theta0.copy()
+        if values.shape != theta0[self.parameters].shape:
+            raise ValueError(
+                f"expected {theta0[self.parameters].size} parameters, got {values.size}"
+            )
+        theta0[self.parameters] = values
+        return dataclasses.replace(self, theta0=theta0)
+
 
 def linear_gains(gains: RNACGains, P: np.ndarray) -> tuple[float, float]:
     """k_p = k1 + p_21/kappa and k_d = k2 + p_22/kappa: the RNAC's fixed linear feedback."""
     return gains.k1 + P[1, 0] / gains.kappa, gains.k2 + P[1, 1] / gains.kappa
 
 
-def _terms(model: CdprModel, q: ca.SX, qd: ca.SX) -> dict[str, ca.SX]:
-    """M, C q', G, H^-T and W of ``model`` at the symbols q, qd (its functions inlined)."""
+def _terms(model: Any, q: ca.SX, qd: ca.SX, p: ca.SX | None = None) -> dict[str, ca.SX]:
+    """M, C q', G, H^-T and W of ``model`` at the symbols q, qd (its functions inlined); a
+    :class:`~cdpr_sym.parametric.ParametricModel`'s functions take its parameters ``p``."""
     fn = model.functions
-    p_inv = ca.inv(fn["euler_rate_matrix"](q))
+    extra = () if p is None else (p,)
+    p_inv = ca.inv(fn["euler_rate_matrix"](q, *extra))
     return {
-        "M": fn["mass_matrix"](q),
-        "C_qd": fn["coriolis_qd"](q, qd),
-        "G": fn["gravity"](q),
+        "M": fn["mass_matrix"](q, *extra),
+        "C_qd": fn["coriolis_qd"](q, qd, *extra),
+        "G": fn["gravity"](q, *extra),
         "H_inv_T": ca.diagcat(ca.SX.eye(3), p_inv.T),
-        "W": fn["wrench_matrix"](q),
+        "W": fn["wrench_matrix"](q, *extra),
     }
+
+
+def _is_parametric(model: Any) -> bool:
+    return hasattr(model, "p0")
 
 
 def build_law(
@@ -141,8 +171,11 @@ def build_law(
     ----------
     name : str
         One of :data:`CONTROLLERS` (module docstring).
-    nominal : CdprModel
-        The controller's model (possibly wrong: see ``simulate --mismatch``).
+    nominal : CdprModel or ParametricModel
+        The controller's model (possibly wrong: see ``simulate --mismatch``). With
+        :class:`~cdpr_sym.parametric.ParametricModel` s (both ``nominal`` and ``exact``) the
+        models' parameters are part of theta (:attr:`ControlLaw.parameters`), so that one
+        Function (and one compiled loop) serves every drawn robot.
     exact : CdprModel
         The true model (used by the oracle ``ctc-exact`` only).
     gains : RNACGains
@@ -175,10 +208,16 @@ def build_law(
     q, qd = ca.SX.sym("q", 6), ca.SX.sym("qd", 6)
     q_ref, qd_ref, qdd_ref = ca.SX.sym("q_ref", 6), ca.SX.sym("qd_ref", 6), ca.SX.sym("qdd_ref", 6)
     dt = ca.SX.sym("dt")
-    nom = _terms(nominal, q, qd)
+    parametric = _is_parametric(nominal)
+    if parametric != _is_parametric(exact):
+        raise ValueError("nominal and exact must both be parametric models or neither")
+    p_nom = ca.SX.sym("p_nominal", nominal.p0.size) if parametric else None
+    p_ex = ca.SX.sym("p_exact", exact.p0.size) if parametric and name == "ctc-exact" else None
+    nom = _terms(nominal, q, qd, p_nom)
     # the oracle knows the plant's geometry too: its W (anchors, attachments) is the exact one
-    geometry = _terms(exact, q, qd) if name == "ctc-exact" else nom
-    mass_diag = ca.DM(np.diag(nominal.mass_matrix(home)))
+    geometry = _terms(exact, q, qd, p_ex) if name == "ctc-exact" else nom
+    home_mass = nominal.functions["mass_matrix"](home, *(() if p_nom is None else (p_nom,)))
+    mass_diag = ca.diag(home_mass)
     e, e_d = q_ref - q, qd_ref - qd
     rnac, offset = None, None
     if kind == "rnac":
@@ -216,6 +255,14 @@ def build_law(
             terms = geometry
             force = terms["M"] @ (qdd_ref + v) + terms["C_qd"] + terms["G"]
     fname = f"law_{name.replace('-', '_')}"
+    parameters = None
+    if parametric:  # the parameters ride in theta, unchanged from period to period
+        blocks = [p for p in (p_nom, p_ex) if p is not None]
+        values = [nominal.p0] + ([exact.p0] if p_ex is not None else [])
+        parameters = slice(theta0.size, theta0.size + sum(b.numel() for b in blocks))
+        theta = ca.vertcat(theta, *blocks)
+        theta_next = ca.vertcat(theta_next, *blocks)
+        theta0 = np.concatenate([theta0, *values])
     inputs = [q, qd, q_ref, qd_ref, qdd_ref, theta, dt]
     outputs = [geometry["H_inv_T"] @ force, geometry["W"], theta_next]
     if options.velocity != "exact" or options.delay:
@@ -225,4 +272,4 @@ def build_law(
         )
         theta0 = np.concatenate([theta0, sensing_theta0(home, options.velocity, options.delay)])
     function = ca.Function(fname, inputs, outputs, LAW_INPUTS, LAW_OUTPUTS, {"cse": True})
-    return ControlLaw(name, function, theta0, rnac, gains, P, linear, options, offset)
+    return ControlLaw(name, function, theta0, rnac, gains, P, linear, options, offset, parameters)

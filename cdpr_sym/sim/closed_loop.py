@@ -226,6 +226,7 @@ def simulate(
     uncertainty: Uncertainty | None = None,
     cables: str = "rigid",
     cache: _parts.Cache | None = None,
+    parametric: bool = False,
 ) -> SimulationResult:
     """Run one closed-loop simulation.
 
@@ -284,6 +285,15 @@ def simulate(
         see :mod:`cdpr_sym.sim.plant`); the controller keeps the rigid model.
     cache : callable, optional
         ``cache(key, build)`` keeping built parts between calls (:mod:`cdpr_sym.sim.parts`).
+    parametric : bool
+        Build the models, the law, the plant and the compiled loop once for ``spec`` with the
+        drawn robots as parameter vectors (:class:`~cdpr_sym.parametric.ParametricModel`), so
+        that with a ``cache`` every draw reuses them (a Monte Carlo: one compilation instead of
+        one per draw). Used when the cables are rigid and the plant and the controller's model
+        differ from ``spec`` only in mass, CoM, inertia, anchors and attachments (else the
+        parts are built as usual; ``options["parametric"]`` says which). The numbers agree
+        with the non-parametric build to rounding (the expressions are the same, evaluated
+        with the parameters as variables).
     """
     plant_base = spec if plant_spec is None else plant_spec
     check_scale(plant_base)  # limits double precision cannot resolve: refused (InputError)
@@ -305,6 +315,12 @@ def simulate(
     if winch is None:
         winch = plant_robot.winch is not None
     cache = cache or _parts.no_cache
+    parametric = (
+        parametric
+        and cables == "rigid"
+        and _parts.same_but_parameters(plant_robot, spec)
+        and _parts.same_but_parameters(nominal, spec)
+    )
     built = _parts.build_parts(
         plant_robot,
         nominal,
@@ -320,6 +336,7 @@ def simulate(
         cache=cache,
         exact_model=exact_model,
         law_options=law_options,
+        parametric=spec if parametric else None,
     )
     law, plant = built.law, built.plant
     noise_q = measurement_noise(steps, noise, seed)
@@ -334,6 +351,7 @@ def simulate(
         **law.options.as_dict(),
         "cables": cables,
         **sizes.to_dict(),
+        "parametric": parametric,
     }
     if cables == "elastic":
         options["substeps"] = plant.substeps
@@ -344,7 +362,7 @@ def simulate(
             controller,
             scenario,
             _parts.compiled_loop(plant_robot, built, cache),
-            plant,
+            built,
             frame,
             steps,
             dt,
@@ -355,7 +373,10 @@ def simulate(
         )
     ctrl = BufferedFunction(law.function)
     plant_fn = BufferedFunction(plant.step_function)
-    tension = _parts.tension_stage(plant_robot, tension_backend, built.exact, cache)
+    if built.base is not None:  # parametric: the solver does not depend on the draw
+        tension = _parts.tension_stage(built.base, tension_backend, None, cache)
+    else:
+        tension = _parts.tension_stage(plant_robot, tension_backend, built.exact, cache)
 
     m = plant_robot.num_cables
     t_log = np.arange(steps + 1) * dt
@@ -373,7 +394,7 @@ def simulate(
     c_theta[:, 0] = law.theta0
     c_dt[...] = dt
     p_dt[...] = dt
-    x = plant.initial_state(plant_robot.home)
+    x = built.initial_state(plant_robot.home)
     every = max(steps // 100, 1)
     end, message = steps, ""
     start = time.perf_counter()
@@ -439,14 +460,14 @@ def _left_frame_message(t: float, what: str) -> str:
 
 
 def _simulate_compiled(
-    spec, controller, scenario, loop, plant, frame, steps, dt, noise_q, neurons, options, progress
+    spec, controller, scenario, loop, built, frame, steps, dt, noise_q, neurons, options, progress
 ) -> SimulationResult:
     """The same loop as :func:`simulate`, run by the generated C of :mod:`compiled`; the
     frame is checked on the logged states afterwards (the module docstring)."""
     start = time.perf_counter()
     t_log = np.arange(steps + 1) * dt
     refs = np.hstack(scenario.sample(t_log))
-    run = loop.run(plant.initial_state(spec.home), refs[:steps], noise_q, dt)
+    run = loop.run(built.initial_state(spec.home), refs[:steps], noise_q, dt)
     wall = time.perf_counter() - start
     end = run.last
     exit_ = frame.first_exit(run.x_log[: end + 1, :6])

@@ -51,12 +51,34 @@ class Parts:
         The plant (its ``step_function`` and state size).
     key : tuple
         The key of the (law, plant) pair, for the compiled loop.
+    plant_parameters : numpy.ndarray or None
+        The plant's parameter vector when the parts are parametric (the end of its initial
+        state: :meth:`initial_state`).
     """
 
     exact: Any
     law: Any
     plant: Any
     key: tuple
+    plant_parameters: np.ndarray | None = None
+    base: RobotSpec | None = None
+
+    def initial_state(self, q0: np.ndarray) -> np.ndarray:
+        """The plant's state at rest at q0 (with the plant's parameters when parametric)."""
+        return self.plant.initial_state(q0, self.plant_parameters)
+
+
+#: The fields of a robot a parametric model takes as its input p (the rest must be equal).
+PARAMETER_FIELDS = ("mass", "com", "inertia", "anchors", "attachments")
+
+
+def same_but_parameters(spec: RobotSpec, base: RobotSpec) -> bool:
+    """Whether ``spec`` equals ``base`` except in :data:`PARAMETER_FIELDS` (and its name),
+    so that ``ParametricModel(base)`` with ``parameter_vector(spec)`` is ``spec``'s model."""
+    if spec.num_cables != base.num_cables:
+        return False
+    moved = spec.replace(**{k: getattr(base, k) for k in PARAMETER_FIELDS})
+    return dataclasses.replace(moved, name=base.name).digest() == base.digest()
 
 
 def build_parts(
@@ -75,11 +97,26 @@ def build_parts(
     cache: Cache = no_cache,
     exact_model: Any = None,
     law_options: Any = None,
+    parametric: RobotSpec | None = None,
 ) -> Parts:
-    """Build (or take from ``cache``) the parts of a run (parameters as in ``simulate``)."""
+    """Build (or take from ``cache``) the parts of a run (parameters as in ``simulate``).
+
+    With ``parametric`` (a base robot that ``plant_spec`` and ``nominal_spec`` differ from only
+    in :data:`PARAMETER_FIELDS`, and rigid cables), the models, the law and the plant are
+    built once on :class:`~cdpr_sym.parametric.ParametricModel` of the base and the two robots
+    enter as parameter vectors: every draw of a Monte Carlo shares one law Function and one
+    compiled loop.
+    """
     from cdpr_sym.control import LawOptions, build_law
     from cdpr_sym.model import CdprModel
     from cdpr_sym.sim.plant import Plant
+
+    if parametric is not None:
+        return _parametric_parts(
+            parametric, plant_spec, nominal_spec, controller, gains, P, model=model,
+            rbf_input=rbf_input, seed=seed, winch=winch, cables=cables, cache=cache,
+            law_options=law_options or LawOptions(),
+        )  # fmt: skip
 
     plant_digest = plant_spec.digest()
     if exact_model is not None and exact_model.spec.digest() == plant_digest:
@@ -122,6 +159,64 @@ def build_parts(
     return Parts(exact=exact, law=law, plant=plant, key=(*law_key, *plant_key))
 
 
+def _parametric_parts(
+    base, plant_spec, nominal_spec, controller, gains, P, *, model, rbf_input, seed, winch,
+    cables, cache, law_options,
+) -> Parts:  # fmt: skip
+    from cdpr_sym.control import build_law
+    from cdpr_sym.parametric import ParametricModel, parameter_vector
+    from cdpr_sym.sim.plant import Plant
+
+    if cables != "rigid":
+        raise ValueError("parametric parts need rigid cables")
+    for what, spec in (("plant", plant_spec), ("nominal", nominal_spec)):
+        if not same_but_parameters(spec, base):
+            raise ValueError(f"the {what} robot differs from the base in more than its parameters")
+    digest = base.digest()
+    pm = cache(("parametric-model", digest), lambda: ParametricModel(base))
+    law_key = (
+        "parametric",
+        digest,
+        controller,
+        _hashable(dataclasses.asdict(gains)),
+        _hashable(P),
+        model,
+        rbf_input,
+        _hashable(law_options.as_dict()),
+    )
+    law = cache(
+        ("law", *law_key),
+        lambda: build_law(
+            controller, pm, pm, gains, P, model=model, rbf_input=rbf_input, seed=0,
+            options=law_options,
+        ),
+    )  # fmt: skip
+    plant_key = ("parametric", digest, bool(winch))
+    plant = cache(("plant", *plant_key), lambda: Plant(pm, winch=winch))
+    p_plant = parameter_vector(plant_spec)
+    law = seeded(law.with_parameters(parameter_vector(nominal_spec), p_plant), seed)
+    exact = cache(("model", plant_spec.digest()), lambda: _LazyModel(plant_spec))
+    return Parts(exact=exact, law=law, plant=plant, key=(*law_key, *plant_key),
+                 plant_parameters=p_plant, base=base)  # fmt: skip
+
+
+class _LazyModel:
+    """A CdprModel built on first use (the parametric loop does not need the plant's own)."""
+
+    def __init__(self, spec: RobotSpec) -> None:
+        self.spec = spec
+        self._model = None
+
+    def __getattr__(self, name: str) -> Any:
+        if name.startswith("_"):
+            raise AttributeError(name)
+        if self._model is None:
+            from cdpr_sym.model import CdprModel
+
+            self._model = CdprModel(self.spec)
+        return getattr(self._model, name)
+
+
 def seeded(law: Any, seed: int) -> Any:
     """The law with the initial weights of ``seed`` (its Function does not depend on them;
     the sensing state of theta is kept: :meth:`ControlLaw.initial_theta`)."""
@@ -143,10 +238,14 @@ def tension_stage(spec: RobotSpec, backend: str, exact: Any, cache: Cache = no_c
 
 def compiled_loop(spec: RobotSpec, parts: Parts, cache: Cache = no_cache) -> Any:
     """The run's :class:`~cdpr_sym.sim.compiled.CompiledLoop` with the run's initial weights
-    (the compiled library does not depend on them)."""
+    (the compiled library does not depend on them; parametric parts: nor on the drawn robot,
+    whose limits are the base's, and whose tolerance floor (m g) the base's mass sets)."""
     import copy
 
     from cdpr_sym.sim.compiled import CompiledLoop
+
+    if parts.base is not None:
+        spec = parts.base
 
     base = cache(
         ("loop-c", spec.digest(), *parts.key),

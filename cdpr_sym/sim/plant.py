@@ -73,8 +73,11 @@ class Plant:
 
     Parameters
     ----------
-    model : CdprModel
-        The true model (the robot file's values).
+    model : CdprModel or ParametricModel
+        The true model (the robot file's values); a
+        :class:`~cdpr_sym.parametric.ParametricModel` makes the robot's parameters part of the
+        state (constant; set by :meth:`initial_state`), so one step Function serves every
+        drawn robot (rigid cables only).
     winch : bool
         Let the drums' inertia and damping act (needs the robot's ``[winch]`` table); implied
         by ``cables="elastic"``.
@@ -119,7 +122,10 @@ class Plant:
         self.omega_max: float | None = None
         self.substeps = 1
         m = spec.num_cables
+        self.parametric = hasattr(model, "p0")
         if cables == "elastic":
+            if self.parametric:
+                raise ValueError("the elastic plant is not built on a parametric model")
             ode, f_actual, self.x0_extra = self._elastic(model, f0)
             self.nx = 12 + 2 * m
             self.substeps = max(1, math.ceil(dt * self.omega_max / SUBSTEP_OMEGA_H))
@@ -127,6 +133,9 @@ class Plant:
             ode, f_actual = self._rigid(model, winch)
             self.nx = 12
             self.x0_extra = np.zeros(0)
+            if self.parametric:  # the plant's parameters ride at the end of the state
+                self.nx += model.p0.size
+                self.x0_extra = np.asarray(model.p0, dtype=float).copy()
         self.ode = ode
         self.actual_forces = f_actual
         x, f, dt_sym = ca.SX.sym("x", self.nx), ca.SX.sym("f", m), ca.SX.sym("dt")
@@ -160,8 +169,12 @@ class Plant:
         else:
             qdd = ca.substitute(ex["qdd"], sym["w_ext"], ca.DM.zeros(6))
             actual = f
-        x = ca.vertcat(q, qd)
-        ode = ca.Function("ode", [x, f], [ca.vertcat(qd, qdd)], _CALLED)
+        if "p" in sym:  # a ParametricModel: p is part of the state, constant
+            x = ca.vertcat(q, qd, sym["p"])
+            rate = ca.vertcat(qd, qdd, ca.DM.zeros(sym["p"].numel()))
+        else:
+            x, rate = ca.vertcat(q, qd), ca.vertcat(qd, qdd)
+        ode = ca.Function("ode", [x, f], [rate], _CALLED)
         return ode, ca.Function("f_actual", [x, f], [actual])
 
     def _elastic(self, model: CdprModel, f0: np.ndarray | None):
@@ -207,9 +220,17 @@ class Plant:
         self.omega_max = float(np.sqrt(max(eigh(stiff, inertia, eigvals_only=True).max(), 0.0)))
         return ode, ca.Function("f_actual", [x, f_cmd], [tension]), np.zeros(2 * m)
 
-    def initial_state(self, q0: np.ndarray) -> np.ndarray:
-        """The state at rest at the pose q0 (drum angles 0)."""
-        return np.hstack([q0, np.zeros(6), self.x0_extra])
+    def initial_state(self, q0: np.ndarray, parameters: np.ndarray | None = None) -> np.ndarray:
+        """The state at rest at the pose q0 (drum angles 0); a parametric plant's state ends
+        with the robot's parameter vector (``parameters``, default the model's ``p0``)."""
+        extra = self.x0_extra
+        if parameters is not None:
+            if not self.parametric:
+                raise ValueError("parameters are given to a plant that is not parametric")
+            extra = np.asarray(parameters, dtype=float).ravel()
+            if extra.shape != self.x0_extra.shape:
+                raise ValueError(f"expected {self.x0_extra.size} parameters, got {extra.size}")
+        return np.hstack([q0, np.zeros(6), extra])
 
     def step(self, x: np.ndarray, f: np.ndarray, dt: float) -> np.ndarray:
         """State after one period of length dt with commanded tensions f held constant."""
