@@ -47,6 +47,7 @@ __all__ = [
     "Interference",
     "segment_distance",
     "box",
+    "solid",
 ]
 
 #: Smallest motion [m] to which :meth:`Interference.along` subdivides an interval.
@@ -195,6 +196,15 @@ def _clip_inside(
     return t0, t1
 
 
+def solid(body) -> Sphere | Polyhedron:  # noqa: ANN001 - a cdpr_sym.bodies.Body
+    """The :class:`Sphere` or :class:`Polyhedron` of a robot file's body."""
+    if body.shape == "sphere":
+        return Sphere(body.name, np.asarray(body.centre, dtype=float), float(body.radius))
+    if body.shape == "box":
+        return box(body.name, body.centre, body.size)
+    return Polyhedron.hull(body.name, body.points)
+
+
 class Interference:
     """Interference checks of one robot.
 
@@ -231,6 +241,24 @@ class Interference:
         self._shared_attach = np.linalg.norm(b[i] - b[j], axis=1) <= 1e-12 * (1 + np.abs(b).max())
         self._size = 1.0 if platform is None else float(np.ptp(platform.points, axis=0).max())
         self._tol = CONTACT_RTOL * float(np.abs(a).max() + np.abs(b).max() + 1.0)
+
+    @classmethod
+    def from_spec(cls, spec, obstacles: Sequence = ()) -> Interference:  # noqa: ANN001
+        """The checks a robot file describes: cable diameters from its cable models
+        (``[cable]`` or per cable ``diameter``; 0 where none is given), its
+        ``[platform.body]`` and its ``[[obstacles]]`` plus ``obstacles``
+        (:class:`cdpr_sym.bodies.Body`, e.g. from :func:`cdpr_sym.bodies.load_obstacles`)."""
+        diameters = np.zeros(spec.num_cables)
+        if spec.cable_models is not None:
+            diameters = np.nan_to_num(spec.cable_models.diameter, nan=0.0)
+        body = spec.platform_body
+        platform = None if body is None else solid(body)
+        return cls(
+            spec,
+            diameters,
+            platform,
+            [solid(b) for b in (*spec.obstacles, *obstacles)],
+        )
 
     # --- per pose --------------------------------------------------------------------------
 

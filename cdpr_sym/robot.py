@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from cdpr_sym.bodies import Body, obstacles, platform_body
 from cdpr_sym.cable_models import CABLE_MODEL_KEYS, CableModels, cable_models
 from cdpr_sym.errors import InputError
 from cdpr_sym.messages import deep_line, digits, join_key, quote_key, short, type_name
@@ -52,7 +53,8 @@ BOUNDS = {
 MIN_FMAX = 1e-100
 
 _TOP_KEYS = {"name", "description", "gravity", "platform", "limits", "winch", "cables", "cable"}
-_PLATFORM_KEYS = {"mass", "com", "inertia", "home"}
+_TOP_KEYS.add("obstacles")  # the bodies of cdpr_sym/bodies.py (issue 17)
+_PLATFORM_KEYS = {"mass", "com", "inertia", "home", "body"}
 _LIMIT_KEYS = {"fmin", "fmax"}
 _WINCH_KEYS = {"inertia", "damping", "radius"}
 #: Cable-model keys of the optional [cable] table and of each [[cables]] table (issue 15).
@@ -102,6 +104,10 @@ class RobotSpec:
     cable_models : CableModels or None
         Cable models and properties (``[cable]`` and the per-cable keys), when the file has
         any of them.
+    platform_body : Body or None
+        The platform's convex body (``[platform.body]``, platform frame), when given.
+    obstacles : tuple of Body
+        Obstacles in the base frame (``[[obstacles]]``); :mod:`cdpr_sym.bodies`.
     """
 
     name: str
@@ -118,6 +124,8 @@ class RobotSpec:
     winch: Winch | None = None
     source: str = "<memory>"
     cable_models: CableModels | None = None
+    platform_body: Body | None = None
+    obstacles: tuple[Body, ...] = ()
 
     @property
     def num_cables(self) -> int:
@@ -158,6 +166,10 @@ class RobotSpec:
         if self.cable_models is not None:
             for entry, props in zip(doc["cables"], self.cable_models.per_cable(), strict=True):
                 entry.update(props)
+        if self.platform_body is not None:
+            doc["platform"]["body"] = self.platform_body.to_dict(with_name=False)
+        if self.obstacles:
+            doc["obstacles"] = [body.to_dict() for body in self.obstacles]
         return doc
 
     def digest(self) -> str:
@@ -191,6 +203,8 @@ class RobotSpec:
             )
         if self.cable_models is not None:
             lines.append(f"  cable model: {self.cable_models.describe()}")
+        for body in ((self.platform_body,) if self.platform_body else ()) + self.obstacles:
+            lines.append(f"  body:       {body.describe()}")
         lines.append("  cable  anchor a_i (base frame)            attachment b_i (platform frame)")
         for i, (a, b) in enumerate(zip(self.anchors, self.attachments, strict=True), start=1):
             lines.append(f"  {i:5d}  {_vec(a):34s} {_vec(b)}")
@@ -474,6 +488,8 @@ class _Validator:
             winch=winch,
             source=self.source,
             cable_models=cable_models(self, doc),
+            platform_body=platform_body(self, plat),
+            obstacles=obstacles(self, doc),
         )
 
     def check_duplicates(self, anchors: list[np.ndarray], attachments: list[np.ndarray]) -> None:
