@@ -75,17 +75,12 @@ def test_cli_json_csv_png(capsys: pytest.CaptureFixture, tmp_path: Path) -> None
     text, err = capsys.readouterr()
     assert status == 0, err
     doc = json.loads(text)
-    assert list(doc) == [
-        "command",
-        "robot",
-        "status",
-        "criterion",
-        "poses",
-        "inside",
-        "fraction",
-        "seconds",
-    ]
-    assert doc["robot"] == "ipanema2" and doc["criterion"] == "wrench-feasible"
+    assert list(doc)[:3] == ["command", "robot", "status"]
+    assert doc["robot"] == "ipanema2" and doc["criteria"] == ["wrench-feasible"]
+    assert doc["grid"] == {"x": [-4.0, 4.0, 9], "y": [-3.0, 3.0, 7], "z": [2.0, 4.0, 3]} | {
+        "auto": False
+    }
+    assert doc["files"] == [str(out), str(png)]
     assert doc["poses"] == 189
     spec = load_robot("ipanema2")
     expected = workspace.compute(
@@ -106,7 +101,7 @@ def test_cli_text_and_closure(capsys: pytest.CaptureFixture) -> None:
     argv += ["--z", "1", "1", "1", "--criterion", "wrench-closure"]
     assert main(argv) == 0
     text = capsys.readouterr().out
-    assert "wrench-closure workspace: 3 of 3 poses inside" in text
+    assert "ipanema1 workspace, wrench-closure: 3 of 3 positions inside" in text
 
 
 @pytest.mark.parametrize(

@@ -168,15 +168,12 @@ def write_csv(path: str | Path, result: StiffnessMap, *, force: bool = False) ->
 def plot_png(path: str | Path, result: StiffnessMap, title: str = "", *, force: bool = False):  # noqa: ANN201
     """A scatter of the positions coloured by k_min [N/m] (grey: infeasible), written
     atomically; a plane view when the grid has one z value."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure  # no pyplot: the caller's backend is left alone
 
     pts, k = result.points, result.k_min
     good = np.isfinite(k)
     flat = np.ptp(pts[:, 2]) == 0
-    fig = plt.figure(figsize=(7, 6))
+    fig = Figure(figsize=(7, 6))
     ax = fig.add_subplot() if flat else fig.add_subplot(projection="3d")
     cols = (0, 1) if flat else (0, 1, 2)
     if np.any(~good):
@@ -193,7 +190,4 @@ def plot_png(path: str | Path, result: StiffnessMap, title: str = "", *, force: 
     def write(tmp: str) -> None:
         fig.savefig(tmp, dpi=110, format="png")
 
-    try:
-        _atomic_write(Path(path), write, force)
-    finally:
-        plt.close(fig)
+    _atomic_write(Path(path), write, force)

@@ -16,13 +16,20 @@ Criteria:
     certificate); independent of the limits and of gravity.
 
 The poses are evaluated in chunks, on all cores (a ``multiprocessing`` pool of
-``os.cpu_count()`` processes) when there are enough of them.
+``os.cpu_count()`` processes) when there are enough of them. Wrench-feasible verdicts come from
+the generated C solver ``<name>_tension`` (W, w_c and the QP in C; :mod:`cdpr_sym.tension.csolver`,
+through :class:`~cdpr_sym.tension.solver.TensionSolver` with its acceptance test and fallbacks)
+when a C compiler is found and the grid has at least :data:`C_MIN_POSES` poses (its first
+compile takes seconds, then it is cached), else from the numpy solver: the same algorithm, the
+same verdicts.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import os
+import shlex
+import shutil
 import time
 from pathlib import Path
 from typing import Any
@@ -41,6 +48,11 @@ CRITERIA = ("wrench-feasible", "wrench-closure")
 CHUNK = 2048
 #: Below this many poses the default is to evaluate in this process.
 MIN_POOL_POSES = 8192
+#: From this many poses on, ``method="auto"`` uses the C solver where a compiler exists.
+C_MIN_POSES = 4096
+METHODS = ("auto", "c", "fast")
+#: Solvers built in this process, by (robot digest, method).
+_SOLVERS: dict[tuple[str, str], TensionSolver] = {}
 
 
 @dataclasses.dataclass
@@ -69,6 +81,7 @@ class WorkspaceResult:
 
     @property
     def poses(self) -> int:
+        """Number of poses."""
         return int(self.inside.size)
 
     @property
@@ -77,7 +90,18 @@ class WorkspaceResult:
 
     @property
     def fraction(self) -> float:
+        """Fraction of the poses inside."""
         return self.count / self.poses if self.poses else 0.0
+
+    def plot(self, title: str = "") -> Any:
+        """A 3D scatter of the poses inside (coloured by z, with its colour bar) and outside
+        (grey), as a matplotlib Figure; the caller's backend is left alone (no pyplot)."""
+        return scatter_figure(
+            self.points,
+            self.inside,
+            title
+            or f"{self.criterion}: {self.count}/{self.poses} poses ({100 * self.fraction:.1f} %)",
+        )
 
 
 def grid_axis(bounds: tuple[float, float, int], name: str) -> np.ndarray:
@@ -101,8 +125,52 @@ def grid_poses(x: np.ndarray, y: np.ndarray, z: np.ndarray, orientation: np.ndar
     return poses
 
 
-def evaluate(spec: RobotSpec, poses: np.ndarray, criterion: str) -> np.ndarray:
+def c_compiler_found() -> bool:
+    """Whether the C compiler (``$CC`` or ``cc``) is on the PATH."""
+    try:
+        command = shlex.split(os.environ.get("CC") or "cc")
+    except ValueError:
+        return False
+    return bool(command) and shutil.which(command[0]) is not None
+
+
+def pick_method(spec: RobotSpec, poses: int) -> str:
+    """``c`` for at least :data:`C_MIN_POSES` poses (or once a C solver of this robot is built
+    in this process) when a compiler is found, else ``fast``."""
+    if (spec.digest(), "c") in _SOLVERS:
+        return "c"
+    return "c" if poses >= C_MIN_POSES and c_compiler_found() else "fast"
+
+
+def _solver(spec: RobotSpec, method: str) -> TensionSolver:
+    key = (spec.digest(), method)
+    if key not in _SOLVERS:
+        if len(_SOLVERS) >= 8:
+            _SOLVERS.clear()
+        _SOLVERS[key] = TensionSolver(spec, method=method)
+    return _SOLVERS[key]
+
+
+def _feasible(spec: RobotSpec, poses: np.ndarray, method: str) -> np.ndarray:
+    if method == "auto":
+        method = pick_method(spec, poses.shape[0])
+    if method == "c":
+        from cdpr_sym.errors import CdprError
+
+        try:
+            return _solver(spec, "c").solve(poses).status == OPTIMAL
+        except (CdprError, OSError):  # no working compiler after all: the numpy solver
+            _SOLVERS.pop((spec.digest(), "c"), None)
+    w_mat = wrench_matrices(spec, poses)
+    return _solver(spec, "fast").solve_matrices(w_mat, static_wrench(spec, poses)).status == OPTIMAL
+
+
+def evaluate(
+    spec: RobotSpec, poses: np.ndarray, criterion: str, method: str = "auto"
+) -> np.ndarray:
     """The criterion at each pose (N, 6), in this process; boolean array (N,).
+
+    ``method`` (wrench-feasible only): ``c``, ``fast`` or ``auto`` (:func:`pick_method`).
 
     Every pose counted inside has passed an explicit check: wrench-feasible poses the
     acceptance test of :class:`~cdpr_sym.tension.solver.TensionSolver` (bounds, then
@@ -110,16 +178,16 @@ def evaluate(spec: RobotSpec, poses: np.ndarray, criterion: str) -> np.ndarray:
     :func:`~cdpr_sym.tension.structure.closure_certificate`. A pose no solver could decide
     (not converged) counts as outside.
     """
-    w_mat = wrench_matrices(spec, poses)
+    if method not in METHODS:
+        raise InputError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
     if criterion == "wrench-closure":
-        return wrench_closure(w_mat)
+        return wrench_closure(wrench_matrices(spec, poses))
     if criterion != "wrench-feasible":
         raise InputError(f"unknown criterion {criterion!r} (expected {', '.join(CRITERIA)})")
-    result = TensionSolver(spec).solve_matrices(w_mat, static_wrench(spec, poses))
-    return result.status == OPTIMAL
+    return _feasible(spec, np.asarray(poses, dtype=float), method)
 
 
-def _task(args: tuple[RobotSpec, np.ndarray, str]) -> np.ndarray:
+def _task(args: tuple[RobotSpec, np.ndarray, str, str]) -> np.ndarray:
     return evaluate(*args)
 
 
@@ -133,6 +201,7 @@ def compute(
     *,
     processes: int | None = None,
     progress: Any = None,
+    method: str = "auto",
 ) -> WorkspaceResult:
     """The workspace of ``spec`` on the grid x * y * z at one orientation.
 
@@ -152,6 +221,9 @@ def compute(
     progress : callable, optional
         Called with the fraction done as chunks finish (e.g.
         :class:`cdpr_sym.cli.common.ProgressBar`).
+    method : str
+        Wrench-feasible solver: ``auto`` (default: :func:`pick_method` on the grid's size),
+        ``c`` or ``fast``.
     """
     if criterion not in CRITERIA:
         raise InputError(f"unknown criterion {criterion!r} (expected {', '.join(CRITERIA)})")
@@ -161,6 +233,8 @@ def compute(
     start = time.perf_counter()
     poses = grid_poses(x, y, z, orientation)
     n = poses.shape[0]
+    if method == "auto" and criterion == "wrench-feasible":
+        method = pick_method(spec, n)
     workers = processes if processes is not None else (os.cpu_count() or 1)
     if processes is None and n < MIN_POOL_POSES:
         workers = 1  # a pool costs tens of milliseconds: not worth it for small grids
@@ -171,7 +245,7 @@ def compute(
     done = 0
     if workers == 1:
         for chunk in chunks:
-            parts.append(evaluate(spec, chunk, criterion))
+            parts.append(evaluate(spec, chunk, criterion, method))
             done += chunk.shape[0]
             if progress is not None:
                 progress(done / n)
@@ -180,7 +254,7 @@ def compute(
 
         ctx = pool_context(preload=["cdpr_sym.tension.workspace"])
         with ctx.Pool(workers) as pool:
-            for part in pool.imap(_task, [(spec, c, criterion) for c in chunks]):
+            for part in pool.imap(_task, [(spec, c, criterion, method) for c in chunks]):
                 parts.append(part)
                 done += part.size
                 if progress is not None:
@@ -191,44 +265,71 @@ def compute(
     )
 
 
+def csv_text(header: list[str], columns: list[np.ndarray]) -> str:
+    """CSV text of equal-length columns, floats as the shortest text that reads back to the
+    same double (``repr``) and bools as 0/1. Each distinct value is formatted once and rows
+    are joined by numpy, without a Python loop per row."""
+    n = len(columns[0]) if columns else 0
+    if n == 0:
+        return ",".join(header) + "\n"
+    line = None
+    for k, col in enumerate(columns):
+        col = np.asarray(col)
+        if col.dtype == bool:
+            cells = np.array(["0", "1"], dtype=object)[col.astype(np.intp)]
+        else:
+            values, inverse = np.unique(col.astype(float), return_inverse=True)
+            text = [repr(float(v)) if np.isfinite(v) else "nan" for v in values.tolist()]
+            cells = np.array(text, dtype=object)[inverse.ravel()]
+        line = cells if line is None else line + ("," if k else "") + cells
+    return ",".join(header) + "\n" + "\n".join(line.tolist()) + "\n"
+
+
 def write_csv(path: str | Path, result: WorkspaceResult) -> None:
-    """Rows ``x,y,z,inside`` (inside 1 or 0) with a header."""
+    """Rows ``x,y,z,inside`` (inside 1 or 0) with a header (:func:`csv_text`)."""
     path = Path(path)
+    pts = result.points
+    text = csv_text(["x", "y", "z", "inside"], [pts[:, 0], pts[:, 1], pts[:, 2], result.inside])
     try:
-        with path.open("w", encoding="utf-8") as handle:
-            handle.write("x,y,z,inside\n")
-            for (px, py, pz), ins in zip(result.points, result.inside, strict=True):
-                handle.write(f"{float(px)!r},{float(py)!r},{float(pz)!r},{int(ins)}\n")
+        path.write_text(text, encoding="utf-8")
     except OSError as exc:
         raise InputError(f"{path}: cannot write the CSV: {exc.strerror}") from None
 
 
-def plot_png(path: str | Path, result: WorkspaceResult, title: str = "") -> None:
-    """A 3D scatter of the poses inside (and, faintly, those outside) to a PNG."""
-    import matplotlib
+def scatter_figure(points: np.ndarray, inside: np.ndarray, title: str) -> Any:
+    """3D scatter Figure: inside poses coloured by z with a colour bar saying so, outside poses
+    small and grey but visible; the legend's markers are the plotted ones."""
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig = plt.figure(figsize=(7, 6))
+    fig = Figure(figsize=(7.5, 6))
     ax = fig.add_subplot(projection="3d")
-    pts = result.points
-    inside = result.inside
+    inside = np.asarray(inside, dtype=bool)
     if np.any(~inside):
-        out = pts[~inside]
-        ax.scatter(out[:, 0], out[:, 1], out[:, 2], s=2, c="0.8", alpha=0.15, label="outside")
+        out = points[~inside]
+        ax.scatter(*out.T, s=3, c="0.55", alpha=0.35, depthshade=False, label="outside")
     if np.any(inside):
-        ins = pts[inside]
-        ax.scatter(*ins.T, s=4, c=ins[:, 2], cmap="viridis", label="inside")
+        ins = points[inside]
+        art = ax.scatter(*ins.T, s=6, c=ins[:, 2], cmap="viridis", label="inside (colour: z)")
+        fig.colorbar(art, ax=ax, shrink=0.6, pad=0.1, label="z of the inside poses [m]")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_zlabel("z [m]")
-    pct = 100 * result.fraction
-    ax.set_title(title or f"{result.criterion}: {result.count}/{result.poses} poses ({pct:.1f} %)")
-    ax.legend(loc="upper left")
+    import textwrap
+
+    ax.set_title("\n".join(textwrap.wrap(title, 70)), fontsize=9)
+    if len(points):
+        ax.legend(loc="upper left")
+    return fig
+
+
+def save_figure(fig: Any, path: str | Path) -> None:
+    """Write a Figure (format from the suffix), naming the file on failure."""
     try:
         fig.savefig(path, dpi=110)
     except OSError as exc:
-        raise InputError(f"{path}: cannot write the PNG: {exc.strerror}") from None
-    finally:
-        plt.close(fig)
+        raise InputError(f"{path}: cannot write the figure: {exc.strerror}") from None
+
+
+def plot_png(path: str | Path, result: WorkspaceResult, title: str = "") -> None:
+    """Write :meth:`WorkspaceResult.plot` to a file (PNG, or the format of the suffix)."""
+    save_figure(result.plot(title), path)

@@ -76,6 +76,8 @@ class PoseTest:
         self.capacity_threshold = float(capacity_threshold)
         self.capacity_norm = capacity_norm
         self.moment_scale = moment_scale
+        #: Wrench-feasible solver (:func:`cdpr_sym.tension.workspace.evaluate`): auto, c, fast.
+        self.tension_method = "auto"
 
     def __call__(self, poses: np.ndarray) -> np.ndarray:
         """(N,) bool: every criterion holds at each pose (N, 6) (or one pose (6,))."""
@@ -98,7 +100,7 @@ class PoseTest:
             elif name == "capacity":
                 ok = self.margin(sub) >= self.capacity_threshold
             else:
-                ok = evaluate(self.spec, sub, name)
+                ok = evaluate(self.spec, sub, name, self.tension_method)
             inside[idx] = ok
         return inside
 

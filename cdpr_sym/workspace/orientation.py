@@ -23,7 +23,11 @@ import numpy as np
 
 from cdpr_sym.errors import InputError
 
-__all__ = ["OrientationSet", "total_orientation", "largest_box"]
+__all__ = ["OrientationSet", "total_orientation", "largest_box", "parse_orientations"]
+
+ANGLES = ("theta", "phi", "psi")
+#: Default spacing of a box of orientations [rad] (5 degrees).
+DEFAULT_RESOLUTION = math.radians(5)
 
 #: Poses evaluated per block.
 BLOCK = 4096
@@ -73,6 +77,83 @@ class OrientationSet:
         if arr.ndim != 2 or arr.shape[1] != 3 or not np.all(np.isfinite(arr)) or not len(arr):
             raise InputError("orientations: expected a list of (theta, phi, psi) triples")
         return cls(arr, f"{len(arr)} listed orientations")
+
+
+def parse_orientations(text: str, resolution: float = DEFAULT_RESOLUTION) -> OrientationSet:
+    """An orientation set from a short text or a file.
+
+    Text: comma-separated ``ANGLE=VALUE`` or ``ANGLE=LO:HI`` for ANGLE in theta, phi, psi [rad]
+    (an angle not named is 0), e.g. ``theta=-0.1:0.1,phi=-0.1:0.1,psi=0``: the box sampled
+    with spacing <= ``resolution`` (:meth:`OrientationSet.box`). A path ending in ``.toml`` or
+    ``.json``: a table with the same keys (a number or ``[LO, HI]`` each) and an optional
+    ``resolution``, or ``orientations = [[theta, phi, psi], ...]`` for a list.
+    """
+    if text.lower().endswith((".toml", ".json")):
+        return _orientation_file(text, resolution)
+    lo, hi = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
+    seen: set[str] = set()
+    for part in (p.strip() for p in text.split(",")):
+        name, sep, value = part.partition("=")
+        name = name.strip()
+        if not sep or name not in ANGLES:
+            raise InputError(
+                f"orientations: {part!r}: expected ANGLE=VALUE or ANGLE=LO:HI with ANGLE one of "
+                f"{', '.join(ANGLES)} (or a .toml/.json file)"
+            )
+        if name in seen:
+            raise InputError(f"orientations: {name} given twice")
+        seen.add(name)
+        k = ANGLES.index(name)
+        bounds = value.split(":")
+        try:
+            numbers = [float(b) for b in bounds]
+        except ValueError:
+            raise InputError(f"orientations: {name}={value}: expected numbers [rad]") from None
+        if len(numbers) not in (1, 2) or not all(math.isfinite(v) for v in numbers):
+            raise InputError(f"orientations: {name}={value}: expected VALUE or LO:HI [rad]")
+        lo[k], hi[k] = numbers[0], numbers[-1]
+    return OrientationSet.box(lo, hi, resolution)
+
+
+def _orientation_file(path: str, resolution: float) -> OrientationSet:
+    import json
+    import tomllib
+    from pathlib import Path
+
+    try:
+        raw = Path(path).read_bytes()
+    except OSError as exc:
+        raise InputError(f"orientations: {path}: cannot read: {exc.strerror or exc}") from None
+    try:
+        doc = json.loads(raw) if path.lower().endswith(".json") else tomllib.loads(raw.decode())
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise InputError(f"orientations: {path}: not valid: {str(exc)[:200]}") from None
+    if not isinstance(doc, dict):
+        raise InputError(f"orientations: {path}: expected a table")
+    unknown = set(doc) - {*ANGLES, "resolution", "orientations"}
+    if unknown:
+        raise InputError(f"{path}: {sorted(unknown)[0]}: unknown key")
+    if "orientations" in doc:
+        if set(doc) & {*ANGLES, "resolution"}:
+            raise InputError(f"{path}: orientations: give a list or a box, not both")
+        try:
+            return OrientationSet.listed(doc["orientations"])
+        except (TypeError, ValueError) as exc:
+            raise InputError(f"{path}: orientations: {exc}") from None
+    if "resolution" in doc:
+        resolution = doc["resolution"]
+        if isinstance(resolution, bool) or not isinstance(resolution, (int, float)):
+            raise InputError(f"{path}: resolution: expected a number > 0 [rad]")
+    lo, hi = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
+    for k, name in enumerate(ANGLES):
+        value = doc.get(name, 0.0)
+        pair = value if isinstance(value, list) else [value]
+        if len(pair) not in (1, 2) or any(
+            isinstance(v, bool) or not isinstance(v, (int, float)) for v in pair
+        ):
+            raise InputError(f"{path}: {name}: expected a number or [LO, HI] [rad]")
+        lo[k], hi[k] = float(pair[0]), float(pair[-1])
+    return OrientationSet.box(lo, hi, float(resolution))
 
 
 def total_orientation(
