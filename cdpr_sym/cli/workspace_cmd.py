@@ -217,8 +217,8 @@ def _orientations(args: argparse.Namespace) -> Any:
         try:
             return parse_orientations(args.orientations, args.resolution or DEFAULT_RESOLUTION)
         except InputError as exc:
-            text = str(exc)
-            raise InputError(text if text.startswith("--") else f"--orientations: {text}") from None
+            text = str(exc).removeprefix("orientations: ")
+            raise InputError(f"--orientations: {text}") from None
     if args.resolution is not None:
         raise InputError("--resolution: only with --orientations (a box of angles)")
     return OrientationSet.listed([args.orientation or [0.0, 0.0, 0.0]])
@@ -270,9 +270,11 @@ def _build_test(args: argparse.Namespace, spec: Any, criteria: list[str]) -> Any
 
     if {"wrench-feasible", "capacity"} & set(criteria):
         check_scale(spec)
-    extra = load_obstacles(args.obstacles) if args.obstacles else ()
     if args.obstacles and "interference" not in criteria:
         raise InputError("--obstacles: only with --criterion interference")
+    if args.obstacles and not Path(args.obstacles).is_file():
+        raise InputError(f"--obstacles: {args.obstacles}: no such file")
+    extra = load_obstacles(args.obstacles) if args.obstacles else ()
     checker = Interference.from_spec(spec, extra)
     if args.diameter is not None:
         if args.diameter < 0:

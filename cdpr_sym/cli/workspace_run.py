@@ -141,6 +141,7 @@ def _mesh(args: argparse.Namespace, test: Any, axes: list, orientations: Any) ->
         "file": args.mesh,
         "triangles": int(len(mesh.faces)),
         "closed": mesh.is_closed(),
+        "manifold": mesh.is_manifold(),
         "volume": mesh.volume(),
         "area": mesh.area(),
     }
@@ -232,7 +233,8 @@ def run_grid(
             )
         if mesh is not None:
             lines.append(
-                f"  mesh: {mesh['triangles']} triangles, closed {mesh['closed']}, volume "
+                f"  mesh: {mesh['triangles']} triangles, closed {mesh['closed']}, manifold "
+                f"{mesh['manifold']}, volume "
                 f"{mesh['volume']:.6g} m^3"
             )
         print("\n".join(lines))

@@ -6,8 +6,11 @@ whose two nodes differ is cut where the test changes, located by bisection to ``
 (:func:`cdpr_sym.workspace.boundary.bisect_segments`); edges into the padding are cut at the
 box face. Each cell with cuts gets one vertex, the mean of its cuts, and each cut edge gives a
 quadrilateral (two triangles) joining the vertices of its four cells, oriented with the normal
-from inside to outside. The result is closed: every edge is shared by exactly two triangles,
-traversed in opposite directions, so the volume follows from the divergence theorem. Its
+from inside to outside. The result is closed: every directed edge is traversed as often in the
+opposite direction, so the volume follows from the divergence theorem. Usually each edge has
+exactly two triangles (a manifold, :meth:`Mesh.is_manifold`); where two parts of the region
+touch only along a grid edge or at a node (an ambiguous cell), one cell vertex serves both parts
+and four triangles meet at an edge: still closed and oriented, not manifold. Its
 vertices lie within one cell of the true boundary, the cuts within ``tol``.
 """
 
@@ -47,16 +50,23 @@ class Mesh:
         a, b, c = (self.vertices[self.faces[:, k]] for k in range(3))
         return float(0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1).sum())
 
-    def is_closed(self) -> bool:
-        """Every directed edge appears once and its reverse once (closed and oriented)."""
-        if not len(self.faces):
-            return True
+    def _edge_counts(self) -> dict[tuple[int, int], int]:
+        from collections import Counter
+
         f = self.faces
         edges = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
-        directed = {tuple(e) for e in edges.tolist()}
-        if len(directed) != len(edges):
-            return False
-        return all((b, a) in directed for a, b in directed)
+        return Counter(map(tuple, edges.tolist()))
+
+    def is_closed(self) -> bool:
+        """Every directed edge is traversed as often as its reverse (closed and oriented: no
+        boundary, so the divergence-theorem volume holds)."""
+        counts = self._edge_counts()
+        return all(counts.get((b, a), 0) == n for (a, b), n in counts.items())
+
+    def is_manifold(self) -> bool:
+        """Closed, and every directed edge appears exactly once (two triangles per edge)."""
+        counts = self._edge_counts()
+        return all(n == 1 and counts.get((b, a), 0) == 1 for (a, b), n in counts.items())
 
     def write(self, path: str | Path) -> None:
         """Write binary STL or ASCII PLY by the file's extension, atomically."""
