@@ -58,7 +58,7 @@ CONTACT_RTOL = 1e-12
 #: Relative length of a segment inside a convex body below which it only touches it.
 INSIDE_RTOL = 1e-9
 #: Poses per vectorised block in :meth:`Interference.free`.
-CHUNK = 256
+CHUNK = 1024
 #: Angle [rad] below which two cables with a common end point lie on one line.
 PARALLEL_ANGLE = 1e-9
 
@@ -347,17 +347,40 @@ class Interference:
         return free, contacts
 
     def free(self, q: np.ndarray) -> np.ndarray:
-        """(N,) bool: no interference at each pose (the fast path of :meth:`check`)."""
+        """(N,) bool: no interference at each pose (the fast path of :meth:`check`; the
+        cable pairs through :func:`cdpr_sym.clearance.pairs_clear`)."""
+        from cdpr_sym.clearance import pairs_clear
+
         q = as_poses(q)
         if q.shape[0] > CHUNK:  # blocks keep the work arrays in cache and memory bounded
             return np.concatenate(
                 [self.free(q[k : k + CHUNK]) for k in range(0, q.shape[0], CHUNK)]
             )
-        ok = np.all(self.cable_clearances(q) > 0, axis=1)
+        rot = rotations(q[:, 3:6])
+        # attachment points, coordinate-major (3, N, m)
+        b = self.spec.attachments
+        pts = np.empty((3, q.shape[0], b.shape[0]))
+        for k in range(3):
+            pts[k] = q[:, k : k + 1] + sum(rot[:, k, n : n + 1] * b[None, :, n] for n in range(3))
+        anchors = self.spec.anchors.T
+        i, j = self.pairs.T
+        shared = self._shared_anchor | self._shared_attach
+        apart = ~shared
+        limit = 0.5 * (self.diameters[i] + self.diameters[j]) + self._tol
+        ok = pairs_clear(anchors, pts, i[apart], j[apart], limit[apart])
+        if shared.any():  # a common end: contact only when the two lie along one line
+            u = pts[:, :, i[shared]] - anchors[:, None, i[shared]]
+            v = pts[:, :, j[shared]] - anchors[:, None, j[shared]]
+            uv, uu, vv = (
+                x[0] * y[0] + x[1] * y[1] + x[2] * y[2] for x, y in ((u, v), (u, u), (v, v))
+            )
+            cos = uv / np.sqrt(uu * vv)
+            ok &= ~np.any(np.arccos(np.clip(np.abs(cos), -1, 1)) <= PARALLEL_ANGLE, axis=1)
         if any(isinstance(o, Sphere) for o in self.obstacles):
             ok &= np.all(self.sphere_clearances(q) > 0, axis=(1, 2))
-        for mask, _, _ in self._polyhedron_hits(q):
-            ok &= ~mask.any(axis=1)
+        if self.platform is not None or any(isinstance(o, Polyhedron) for o in self.obstacles):
+            for mask, _, _ in self._polyhedron_hits(q):
+                ok &= ~mask.any(axis=1)
         return ok
 
     # --- along a motion ----------------------------------------------------------------------

@@ -181,3 +181,25 @@ def test_bad_input() -> None:
     with pytest.raises(InputError, match="strictly increasing"):
         Interference(spec).along(np.array([0.0, 0.0]), np.vstack([spec.home, spec.home]))
     assert CONTINUOUS_EPS == 1e-7
+
+
+@pytest.mark.parametrize("name", ["ipanema1", "ipanema2", "cogiro"])
+def test_free_equals_the_clearances_of_check(name: str) -> None:
+    """The grid path (cdpr_sym.clearance) gives the verdicts of cable_clearances > 0 on random
+    poses, many of them near contact (diameters drawn around the pairs' distances)."""
+    spec = load_robot(name)
+    rng = np.random.default_rng(7)
+    n = 3000
+    lo, hi = spec.anchors.min(axis=0), spec.anchors.max(axis=0)
+    q = np.column_stack([rng.uniform(lo, hi, size=(n, 3)), rng.uniform(-2, 2, size=(n, 3))])
+    dist = Interference(spec).cable_clearances(q)
+    for diameter in (0.0, float(np.quantile(dist[dist < np.inf], 0.02))):
+        checker = Interference(spec, diameters=diameter)
+        ref = np.all(checker.cable_clearances(q) > 0, axis=1)
+        assert 0 < ref.sum() <= n
+        np.testing.assert_array_equal(checker.free(q), ref)
+        np.testing.assert_array_equal(checker.free(q), checker.check(q)[0])
+    # exactly crossing cables with zero diameter: contact, also on the grid path
+    cross, _ = crossing_robot()
+    q0 = np.array([0, 0, 1.0, 0, 0, 0])
+    assert not Interference(cross).free(q0)[0]
