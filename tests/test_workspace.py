@@ -119,3 +119,57 @@ def test_cli_bad_axis_exits_2(axis: list[str], message: str, capsys: pytest.Capt
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1
+
+
+def elementary(axis: int, angle: float) -> np.ndarray:
+    """The rotation by ``angle`` about base axis x, y or z, written out by hand."""
+    c, s = np.cos(angle), np.sin(angle)
+    return [
+        np.array([[1, 0, 0], [0, c, -s], [0, s, c]]),
+        np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]]),
+        np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]),
+    ][axis]
+
+
+def test_caspr_orientation_in_our_convention() -> None:
+    """CASPR's (30, -30, 5) deg in R = Rx(a) Ry(b) Rz(g) is (theta, phi, psi) = (0.55051,
+    -0.49490, -0.19854) rad in ours, R = Rz(psi) Ry(phi) Rx(theta): both matrices built by
+    hand agree to 1e-12, the benchmark's conversion gives those angles, and so does the model's
+    rotation (tension.problem.rotations, which W(q) uses)."""
+    import importlib.util
+
+    a, b, g = np.radians([30.0, -30.0, 5.0])
+    caspr = elementary(0, a) @ elementary(1, b) @ elementary(2, g)
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "workspace.py"
+    module_spec = importlib.util.spec_from_file_location("bench_workspace", path)
+    bench = importlib.util.module_from_spec(module_spec)
+    module_spec.loader.exec_module(bench)
+    theta, phi, psi = bench.caspr_to_ours(a, b, g)
+    np.testing.assert_allclose([theta, phi, psi], [0.55051, -0.49490, -0.19854], atol=5e-6)
+    ours = elementary(2, psi) @ elementary(1, phi) @ elementary(0, theta)
+    np.testing.assert_allclose(ours, caspr, rtol=0, atol=1e-12)
+    model = problem.rotations(np.array([[theta, phi, psi]]))[0]
+    np.testing.assert_allclose(model, caspr, rtol=0, atol=1e-12)
+    # a reordering of the angles is not the same rotation (the conversion is needed)
+    assert np.abs(elementary(2, g) @ elementary(1, b) @ elementary(0, a) - caspr).max() > 0.1
+
+
+@pytest.mark.skipif(not workspace.c_compiler_found(), reason="needs a C compiler")
+def test_c_paths_match_lp_at_caspr_orientation() -> None:
+    """The C solver's wrench-feasible and wrench-closure verdicts against scipy's LPs."""
+    spec = load_robot("ipanema2")
+    x, y, z = np.linspace(-4, 4, 7), np.linspace(-3, 3, 5), np.array([2.0, 3.0, 4.0])
+    poses = workspace.grid_poses(x, y, z, [0.55051, -0.49490, -0.19854])
+    closure = workspace.evaluate(spec, poses, "wrench-closure", method="c")
+    w_mat = problem.wrench_matrices(spec, poses)
+    lp = [structure.wrench_closure_lp(w, structure.CLOSURE_RATIO) for w in w_mat]
+    np.testing.assert_array_equal(closure, lp)
+    assert 0 < closure.sum() < len(poses)
+    feasible = workspace.evaluate(spec, poses, "wrench-feasible", method="c")
+    w_c = problem.static_wrench(spec, poses)
+    bounds = list(zip(spec.fmin, spec.fmax, strict=True))
+    lp_f = [
+        linprog(np.zeros(8), A_eq=w, b_eq=b, bounds=bounds).status == 0
+        for w, b in zip(w_mat, w_c, strict=True)
+    ]
+    np.testing.assert_array_equal(feasible, lp_f)

@@ -165,12 +165,45 @@ def _feasible(spec: RobotSpec, poses: np.ndarray, method: str) -> np.ndarray:
     return _solver(spec, "fast").solve_matrices(w_mat, static_wrench(spec, poses)).status == OPTIMAL
 
 
+def _closure(spec: RobotSpec, poses: np.ndarray, method: str) -> np.ndarray:
+    """Wrench closure (:func:`~cdpr_sym.tension.structure.wrench_closure`); with ``c`` the
+    QP min |f|^2, W f = 0, 1 <= f <= CLOSURE_RATIO by the generic C QP of ``<name>_tension``,
+    each optimal answer checked by :func:`~cdpr_sym.tension.structure.closure_certificate`
+    and every pose it leaves undecided or whose answer fails the check decided by the LP."""
+    w_mat = wrench_matrices(spec, poses)
+    if method != "c":
+        return wrench_closure(w_mat)
+    from cdpr_sym.errors import CdprError
+    from cdpr_sym.tension.csolver import CTension
+    from cdpr_sym.tension.structure import CLOSURE_RATIO, closure_certificate, wrench_closure_lp
+
+    key = (spec.digest(), "c-qp")
+    try:
+        if key not in _SOLVERS:
+            _SOLVERS[key] = CTension(spec)
+        m = spec.num_cables
+        n = w_mat.shape[0]
+        status, f, _, _ = _SOLVERS[key].solve_qp(
+            w_mat, np.zeros((n, 6)), np.ones(m), np.full(m, CLOSURE_RATIO), np.ones(m), np.zeros(m)
+        )
+    except (CdprError, OSError):  # no working compiler after all: the numpy path
+        _SOLVERS.pop(key, None)
+        return wrench_closure(w_mat)
+    out = np.zeros(n, dtype=bool)
+    good = np.flatnonzero(status == OPTIMAL)
+    out[good] = closure_certificate(w_mat[good], f[good], CLOSURE_RATIO)
+    for i in np.flatnonzero((status < 0) | ((status == OPTIMAL) & ~out)):
+        out[i] = wrench_closure_lp(w_mat[i], CLOSURE_RATIO)
+    return out
+
+
 def evaluate(
     spec: RobotSpec, poses: np.ndarray, criterion: str, method: str = "auto"
 ) -> np.ndarray:
     """The criterion at each pose (N, 6), in this process; boolean array (N,).
 
-    ``method`` (wrench-feasible only): ``c``, ``fast`` or ``auto`` (:func:`pick_method`).
+    ``method``: ``c``, ``fast`` or ``auto`` (:func:`pick_method`): the solver of
+    wrench-feasible, and of the QP of wrench-closure (:func:`_closure`).
 
     Every pose counted inside has passed an explicit check: wrench-feasible poses the
     acceptance test of :class:`~cdpr_sym.tension.solver.TensionSolver` (bounds, then
@@ -181,7 +214,9 @@ def evaluate(
     if method not in METHODS:
         raise InputError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
     if criterion == "wrench-closure":
-        return wrench_closure(wrench_matrices(spec, poses))
+        if method == "auto":
+            method = pick_method(spec, np.shape(poses)[0])
+        return _closure(spec, np.asarray(poses, dtype=float), method)
     if criterion != "wrench-feasible":
         raise InputError(f"unknown criterion {criterion!r} (expected {', '.join(CRITERIA)})")
     return _feasible(spec, np.asarray(poses, dtype=float), method)
@@ -233,7 +268,7 @@ def compute(
     start = time.perf_counter()
     poses = grid_poses(x, y, z, orientation)
     n = poses.shape[0]
-    if method == "auto" and criterion == "wrench-feasible":
+    if method == "auto":
         method = pick_method(spec, n)
     workers = processes if processes is not None else (os.cpu_count() or 1)
     if processes is None and n < MIN_POOL_POSES:
