@@ -173,3 +173,39 @@ def test_bad_arguments() -> None:
     wide = np.hstack([np.eye(6)] * 5)[:, :29]
     with pytest.raises(InputError, match=r"29 cables have C\(29, 5\) = 118,755"):
         capacity_margin(wide, np.zeros(6), 0.0, 1.0)
+
+
+@pytest.mark.parametrize(
+    ("name", "m"), [("ipanema1", 8), ("cogiro", 8), ("caroca", 8), ("ipanema2", 7), ("ipanema2", 6)]
+)
+@pytest.mark.parametrize("norm", ["inf", "2"])
+def test_kernel_method_equals_gram_schmidt(name: str, m: int, norm: str) -> None:
+    """The kernel method (m <= 8) against the Gram-Schmidt method on the same zonotopes, inside
+    and outside, symmetric poses (dependent subsets) included: the margins agree to 1e-12 of
+    the wrench scale and the reported normals limit the margin (their slack is the margin)."""
+    from cdpr_sym.tension import capacity
+
+    spec = load_robot(name)
+    rng = np.random.default_rng(11)
+    lo, hi = spec.anchors.min(axis=0), spec.anchors.max(axis=0)
+    q = np.column_stack([rng.uniform(lo, hi, (300, 3)), rng.uniform(-0.3, 0.3, (300, 3))])
+    q[:20, 3:] = 0.0  # symmetric robots at orientation 0: exactly dependent 5-subsets
+    q[:10, 0:2] = 0.0
+    mats = wrench_matrices(spec, q)[:, :, :m]
+    fmin, fmax = spec.fmin[:m], spec.fmax[:m]
+    ws = static_wrench(spec, q) * 0.2
+    d = scaling(0.5)
+    gens = d[None, :, None] * mats * ((fmax - fmin) / 2)[None, None, :]
+    offset = ws * d - (d[None, :, None] * mats) @ ((fmin + fmax) / 2)
+    value, normal, weak = capacity._inside_margin_kernel(gens, offset, norm)
+    ref, _ = capacity._inside_margin(gens, offset, norm)
+    scale = np.abs(gens).sum(axis=2).max(axis=1)
+    ok = ~weak
+    assert ok.mean() > 0.5
+    np.testing.assert_allclose(value[ok], ref[ok], rtol=0, atol=1e-12 * scale.max())
+    # along the reported normal n the slack equals the margin: h(n) - |n . (w - c)| = v |n|_q
+    n = normal[ok]
+    h = np.abs(np.einsum("ki,kij->kj", n, gens[ok])).sum(axis=1)
+    slack = h - np.abs(np.einsum("ki,ki->k", n, offset[ok]))
+    dual = np.abs(n).sum(axis=1) if norm == "inf" else np.linalg.norm(n, axis=1)
+    np.testing.assert_allclose(slack / dual, value[ok], rtol=0, atol=1e-12 * scale.max())

@@ -20,7 +20,20 @@ bound of the distance, so the distance is computed exactly: for ``inf`` by the l
 min t s.t. |W~ f - w~| <= t, fmin <= f <= fmax (HiGHS), for ``2`` by bounded least squares
 (scipy's BVLS). A rank-deficient W (a flat Z) has margin <= 0 everywhere.
 
-Cost: C(m, 5) orthogonalisations of 5 vectors per pose (56 at m = 8), vectorised over poses.
+Normals. For m <= 8 cables they come from the kernel of W (:func:`_inside_margin_kernel`): with
+the QR factorisation G^T = Q R of the generators (G = [g_1 ... g_m]), the last m - 6 columns K
+of Q span ker G, and y = G^T n, the vector of the n . g_i, lies in the row space of G, i.e. is
+orthogonal to K. For the facet of the 5-subset S, y vanishes on S, so y on the other m - 5
+cables E is the vector orthogonal to the m - 6 rows K_E (a cross product at m = 8), and
+n = R^-1 Q^T y, h(n) = sum_E |y_i|, n . (w - c) = y . (Q R^-T (w - c)): one small QR per pose
+instead of C(m, 5) orthogonalisations. A pose where some subset has 1e-12 < |y| < 1e-3 (five
+generators nearly dependent: the rounding of y relative to |y| would reach 1e-12 of the wrench
+scale) or W is nearly rank-deficient (cond > 1e9) is computed by the Gram-Schmidt method
+below; subsets with |y| <= 1e-12 are dependent and skipped, as there. Otherwise (and for
+m > 8) the 5 generators of each subset are orthonormalised by Gram-Schmidt applied twice
+(:func:`_normals`). Both give the same margins to rounding (tests/test_capacity.py).
+
+Cost: one 6 x m QR and C(m, 5) cross products per pose (56 at m = 8), vectorised over poses.
 """
 
 from __future__ import annotations
@@ -47,6 +60,14 @@ BOUNDARY_RTOL = 1e-12
 
 #: Poses per vectorised block (keeps the work arrays in cache).
 CHUNK = 64
+#: Poses per block of the kernel method.
+KERNEL_CHUNK = 256
+#: Kernel method: |y| below this (and above DEPENDENT_Y) sends the pose to Gram-Schmidt.
+WEAK_Y = 1e-3
+#: Kernel method: |y| at most this is a dependent subset (skipped).
+DEPENDENT_Y = 1e-12
+#: Kernel method: a W whose condition number exceeds this goes to Gram-Schmidt.
+MAX_COND = 1e9
 #: Largest number of 5-subsets of cables (facet directions) per pose: C(28, 5) = 98,280. The
 #: count grows as m^5 / 120 (C(64, 5) = 7.6 million), so larger robots are refused.
 MAX_SUBSETS = 100_000
@@ -148,6 +169,70 @@ def _inside_margin(
     return slack[rows, k], normal
 
 
+_COMPLEMENTS: dict[int, np.ndarray] = {}
+
+
+def _complements(m: int) -> np.ndarray:
+    """(C(m, 5), m - 5) the cables outside each 5-subset, in the order of :func:`_subsets`."""
+    if m not in _COMPLEMENTS:
+        everyone = np.arange(m)
+        _COMPLEMENTS[m] = np.array([np.setdiff1d(everyone, s) for s in _subsets(m)])
+    return _COMPLEMENTS[m]
+
+
+def _inside_margin_kernel(
+    gens: np.ndarray, offset: np.ndarray, norm: str
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_inside_margin` by the kernel of G (module docstring), for 6 <= m <= 8; also
+    the mask of poses it leaves to Gram-Schmidt (their values are not set)."""
+    n, _, m = gens.shape
+    comp = _complements(m)  # (K, m - 5)
+    q, r = np.linalg.qr(gens.transpose(0, 2, 1), mode="complete")  # (n, m, m), (n, m, 6)
+    r6 = r[:, :6, :]
+    qt = q[:, :, :6].transpose(0, 2, 1)  # (n, 6, m)
+    t = np.empty_like(qt)  # T = R^-1 Q6^T by back substitution
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        for i in range(5, -1, -1):
+            acc = qt[:, i, :].copy()
+            for j in range(i + 1, 6):
+                acc -= r6[:, i, j, None] * t[:, j, :]
+            t[:, i, :] = acc / r6[:, i, i, None]
+        cond = np.sqrt((t * t).sum(axis=(1, 2)) * (r6 * r6).sum(axis=(1, 2)))
+    kern = q[:, comp, 6:]  # (n, K, m - 5, m - 6): the rows K_E
+    if m == 8:
+        a, b = kern[..., 0], kern[..., 1]
+        y = np.stack(
+            [
+                a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+                a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+                a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0],
+            ],
+            axis=-1,
+        )
+    elif m == 7:
+        y = np.stack([kern[..., 1, 0], -kern[..., 0, 0]], axis=-1)
+    else:
+        y = np.ones(kern.shape[:3])
+    size = np.sqrt((y * y).sum(axis=2))  # (n, K)
+    weak = ((size > DEPENDENT_Y) & (size < WEAK_Y)).any(axis=1) | ~(cond < MAX_COND)
+    full = np.zeros((n, len(comp), m))
+    full[:, np.arange(len(comp))[:, None], comp] = y
+    normal = full @ t.transpose(0, 2, 1)  # (n, K, 6) = (T y)^T
+    half = np.abs(y).sum(axis=2)
+    along = (y * (t * offset[:, :, None]).sum(axis=1)[:, comp]).sum(axis=2)
+    dual = np.abs(normal).sum(axis=2) if norm == "inf" else np.sqrt((normal * normal).sum(axis=2))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        slack = (half - np.abs(along)) / dual
+    slack = np.where((size > DEPENDENT_Y) & np.isfinite(slack), slack, np.inf)
+    k = np.argmin(slack, axis=1)
+    rows = np.arange(n)
+    best = normal[rows, k]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        best = best / np.sqrt((best * best).sum(axis=1, keepdims=True))
+    best *= np.where(along[rows, k] < 0, -1.0, 1.0)[:, None]
+    return slack[rows, k], best, weak
+
+
 def _outside_distance(
     w_mat: np.ndarray, w: np.ndarray, fmin: np.ndarray, fmax: np.ndarray, norm: str
 ) -> float:
@@ -242,8 +327,18 @@ def capacity_margin(
     gens = mats * ((hi - lo) / 2)[None, None, :]
     value = np.empty(mats.shape[0])
     normal = np.empty((mats.shape[0], 6))
-    for start in range(0, mats.shape[0], CHUNK):
-        part = slice(start, start + CHUNK)
+    todo = np.arange(mats.shape[0])
+    if 6 <= m <= 8 and mats.shape[0]:
+        weak = []
+        for start in range(0, mats.shape[0], KERNEL_CHUNK):
+            part = slice(start, start + KERNEL_CHUNK)
+            value[part], normal[part], left = _inside_margin_kernel(
+                gens[part], ws[part] - centre[part], norm
+            )
+            weak.append(np.flatnonzero(left) + start)
+        todo = np.concatenate(weak)
+    for start in range(0, len(todo), CHUNK):
+        part = todo[start : start + CHUNK]
         value[part], normal[part] = _inside_margin(gens[part], ws[part] - centre[part], norm)
     scale = np.abs(gens).sum(axis=2).max(axis=1) + np.abs(ws).max(axis=1)
     value = np.where(np.abs(value) <= BOUNDARY_RTOL * scale, 0.0, value)
