@@ -38,7 +38,21 @@ def run_pose(args: argparse.Namespace, spec: Any, test: Any) -> int:
     if "interference" in test.criteria:
         _, found = test.interference.check(q)
         contacts = found[0]
-    margin = float(test.margin(q)[0]) if "capacity" in test.criteria else None
+    margin = None
+    if "capacity" in test.criteria:  # exact also outside (minus the distance to the set)
+        from cdpr_sym.tension.capacity import capacity_margin
+        from cdpr_sym.tension.problem import static_wrench, wrench_matrices
+
+        margin = float(
+            capacity_margin(
+                wrench_matrices(spec, q),
+                static_wrench(spec, q),
+                spec.fmin,
+                spec.fmax,
+                norm=test.capacity_norm,
+                moment_scale=test.moment_scale,
+            ).value[0]
+        )
     failed = [name for name, ok in verdicts.items() if not ok]
     message = None
     if failed:

@@ -46,8 +46,10 @@ CRITERIA = ("wrench-feasible", "wrench-closure")
 
 #: Poses per chunk in this process; with a pool, about four tasks per worker of at least this.
 CHUNK = 2048
-#: Below this many poses the default is to evaluate in this process.
-MIN_POOL_POSES = 8192
+#: Below this many poses the default is to evaluate in this process: a pool costs tens of
+#: milliseconds to start, and each worker builds its own C solver (a few tenths of a second),
+#: while one core does 10^5 poses in a fraction of a second with the C solver.
+MIN_POOL_POSES = 200_000
 #: From this many poses on, ``method="auto"`` uses the C solver where a compiler exists.
 C_MIN_POSES = 4096
 METHODS = ("auto", "c", "fast")

@@ -33,8 +33,9 @@ __all__ = ["GridWorkspace", "evaluate", "frame_box", "auto_axes"]
 
 #: Poses (positions x orientations) per chunk.
 POSES_PER_CHUNK = 16384
-#: Below this many poses the default is to evaluate in this process.
-MIN_POOL_POSES = 32768
+#: Below this many poses the default is to evaluate in this process (see
+#: :data:`cdpr_sym.tension.workspace.MIN_POOL_POSES`).
+MIN_POOL_POSES = 200_000
 #: Rows per block of CSV text.
 CSV_ROWS = 200_000
 #: Points per axis of the automatic grid.
