@@ -184,15 +184,14 @@ def test_simulate_out_is_written_through_a_staged_folder(capsys, tmp_path: Path)
 SLOW_WRITER = textwrap.dedent(
     """
     import sys, time
-    from cdpr_sym.tension import workspace
-    real = workspace.write_csv
-    def slow(path, result):
+    from cdpr_sym.workspace import grid
+    def slow(self, path):
         with open(path, "w") as handle:
             handle.write("x,y,z,inside\\n0.0,0.0,1.0,1\\n")
             handle.flush()
             print("writing", flush=True)
             time.sleep(60)
-    workspace.write_csv = slow
+    grid.GridWorkspace.write_csv = slow
     from cdpr_sym.cli import main
     sys.exit(main(sys.argv[1:]))
     """

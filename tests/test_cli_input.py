@@ -92,7 +92,7 @@ def test_show_dev_zero_ends_at_once_with_exit_2() -> None:
 
 
 def test_argument_errors_are_one_line(capsys) -> None:
-    status, _, err = run(capsys, "workspace", "ipanema1")
+    status, _, err = run(capsys, "workspace")  # (workspace ROBOT alone: an automatic grid)
     assert status == 2
     assert one_line(err).startswith("cdpr-sym workspace: error: the following arguments are")
     assert "(see cdpr-sym workspace --help)" in err
@@ -202,11 +202,11 @@ def test_workspace_grid_beyond_memory_is_refused_up_front(
 ) -> None:
     small_machine(monkeypatch, 1_000_000)
     argv = ["workspace", "ipanema1", "--x", "-1", "1", "10", "--y", "-1", "1", "10"]
-    status, _, err = run(capsys, *argv, "--z", "1", "2", "100")
-    assert status == 2  # 10,000 poses x 98 bytes = 980 kB > 500 kB
-    assert "the workspace grid of 10 x 10 x 100 = 1e+04 poses needs about 980 kB" in one_line(err)
-    status, out, err = run(capsys, *argv, "--z", "1", "2", "40", "--json")
-    assert status == 0, err  # 4,000 poses: 392 kB, accepted
+    status, _, err = run(capsys, *argv, "--z", "1", "2", "400")
+    assert status == 2  # 40,000 poses x 17 bytes (verdict, margin, chunk) = 680 kB > 500 kB
+    assert "the workspace grid of 10 x 10 x 400 = 4e+04 poses needs about 680 kB" in one_line(err)
+    status, out, err = run(capsys, *argv, "--z", "1", "2", "200", "--json")
+    assert status == 0, err  # 20,000 poses: 340 kB, accepted
 
 
 def test_simulation_guard_names_its_size(capsys) -> None:

@@ -194,14 +194,18 @@ def _axes(args: argparse.Namespace, spec: Any) -> tuple[list[Any], bool]:
     return auto_axes(spec, n), True
 
 
-def _grid_size(args: argparse.Namespace) -> float:
+def _grid_size(args: argparse.Namespace) -> tuple[float, str]:
+    """Positions of the grid the arguments ask for, and its sizes in words (before the robot
+    is loaded: for the memory check)."""
     if all(getattr(args, k) is not None for k in "xyz"):
-        return math.prod(float(_parse_axis(getattr(args, k), k)[2]) for k in "xyz")
-    try:
-        n = int(args.grid) if args.grid not in (None, "auto") else 21
-    except ValueError:
-        return 0.0
-    return float(n) ** 3
+        counts = [_parse_axis(getattr(args, k), k)[2] for k in "xyz"]
+    else:
+        try:
+            n = int(args.grid) if args.grid not in (None, "auto") else 21
+        except ValueError:
+            n = 0
+        counts = [n] * 3
+    return math.prod(float(c) for c in counts), " x ".join(str(c) for c in counts)
 
 
 def _orientations(args: argparse.Namespace) -> Any:
@@ -307,9 +311,9 @@ def run(args: argparse.Namespace) -> int:
     _check_outputs(args)
     orientations = _orientations(args) if args.pose is None else None
     if args.pose is None:
-        n = _grid_size(args)
+        n, sizes = _grid_size(args)
         per = BYTES_PER_POSE + (BYTES_PER_POINT if args.out or args.plot else 0)
-        check_memory(per * n, f"the workspace grid of {n:.4g} positions")
+        check_memory(per * n, f"the workspace grid of {sizes} = {n:.4g} poses")
     spec = load_robot(args.robot)
     test = _build_test(args, spec, criteria)
     if args.pose is not None:
