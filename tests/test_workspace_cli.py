@@ -314,3 +314,41 @@ def test_bad_arguments_exit_2_naming_them(
     assert main(["workspace", "ipanema1", *extra]) == 2
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1, err
+
+
+def test_plots_are_figures_with_a_legend_that_matches_the_map() -> None:
+    """GridWorkspace.plot and WorkspaceResult.plot return Figures (no pyplot); the 2D slice's
+    legend patches have the colours of the cells and the counts of the slice; the capacity
+    map's colour bar spans the margins."""
+    from matplotlib.colors import to_rgba
+    from matplotlib.figure import Figure
+
+    from cdpr_sym.tension import workspace
+
+    spec = load_robot("ipanema1")
+    axes = [np.linspace(-1.9, 1.9, 9), np.linspace(-1.4, 1.4, 7), np.array([0.5, 1.0])]
+    ws = grid.evaluate(PoseTest(spec), *axes)
+    fig = ws.plot(("z", 0.9))
+    assert isinstance(fig, Figure)
+    ax = fig.axes[0]
+    mesh = ax.collections[0]
+    colours = mesh.cmap(mesh.norm(mesh.get_array().ravel()))
+    plane = ws.inside[:, :, 1]
+    labels = {
+        t.get_text(): p.get_facecolor()
+        for t, p in zip(ax.get_legend().get_texts(), ax.get_legend().get_patches(), strict=True)
+    }
+    n_in = int(plane.sum())
+    assert set(labels) == {f"inside ({n_in})", f"outside ({plane.size - n_in})"}
+    cells = plane.T.ravel()
+    assert 0 < n_in < plane.size
+    np.testing.assert_allclose(colours[cells][0], labels[f"inside ({n_in})"])
+    np.testing.assert_allclose(colours[~cells][0], labels[f"outside ({plane.size - n_in})"])
+    assert to_rgba(labels[f"inside ({n_in})"]) != to_rgba(labels[f"outside ({plane.size - n_in})"])
+    cap = grid.evaluate(PoseTest(spec, ["capacity"]), *axes)
+    bar = cap.plot(("z", 1.0)).axes[1]  # the colour bar's axes
+    lo, hi = bar.get_ylim()
+    margins = cap.margin[:, :, 1]
+    assert lo <= margins.min() and hi >= margins.max() and lo < 0 < hi
+    res = workspace.compute(spec, *axes, processes=1)
+    assert isinstance(res.plot(), Figure)
