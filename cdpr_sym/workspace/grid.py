@@ -15,6 +15,7 @@ threshold and the other criteria hold.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import os
@@ -248,9 +249,10 @@ def evaluate(
     workers = processes if processes is not None else (os.cpu_count() or 1)
     if processes is None and total_poses < MIN_POOL_POSES:
         workers = 1
-    if test.tension_method == "auto":
+    if test.tension_method == "auto":  # decided once for the whole grid, on a copy
         from cdpr_sym.tension.workspace import pick_method
 
+        test = copy.copy(test)
         test.tension_method = pick_method(test.spec, total_poses)
     tasks = [(test, *axes, s, min(s + size, n), orientations, want) for s in range(0, n, size)]
     workers = max(1, min(workers, len(tasks)))
