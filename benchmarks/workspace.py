@@ -13,9 +13,9 @@ Rows (single process unless said; wall time of the whole call, best of --repeat)
   command ``cdpr-sym workspace ... --criterion wrench-closure`` end to end (in-process
   ``main``, argument parsing to the printed JSON);
 * each criterion at orientation 0 through :func:`cdpr_sym.workspace.grid.evaluate` (the
-  command's path): wrench-feasible with the C solver and with the numpy solver,
-  wrench-closure, interference (8 cables of 5 mm), capacity margin, and
-  wrench-feasible + interference;
+  command's path): wrench-feasible and wrench-closure with the C solver (the command's choice
+  where ``cc`` exists) and with the numpy solver, interference (8 cables of 5 mm), capacity
+  margin, and wrench-feasible + interference;
 * wrench-feasible on all cores; ``cdpr-sym workspace ... --out ws.csv`` end to end;
 * per-pose references on a random subset: cvxpy + Clarabel, and LP feasibility (HiGHS).
 
@@ -127,7 +127,8 @@ def main() -> None:
     cases = [
         ("wrench-feasible", "C solver", ["wrench-feasible"], "c"),
         ("wrench-feasible", "numpy solver", ["wrench-feasible"], "fast"),
-        ("wrench-closure", "numpy", ["wrench-closure"], "fast"),
+        ("wrench-closure", "C QP", ["wrench-closure"], "c"),
+        ("wrench-closure", "numpy QP", ["wrench-closure"], "fast"),
         ("interference", "8 cables of 5 mm, 28 pairs", ["interference"], "fast"),
         ("capacity", "margin map, inf-norm", ["capacity"], "fast"),
         ("wrench-feasible + interference", "C solver", ["wrench-feasible", "interference"], "c"),
@@ -206,14 +207,19 @@ def main() -> None:
     )
     print(
         "\nWorkspace of IPAnema 2 on CASPR's grid (x -4..4, y -3..3 step 0.1, z = 2, 3, 4: "
-        f"{n} poses), microseconds per pose; CASPR ratio = 6.0 ms / ours\n"
+        f"{n} poses), microseconds per pose; CASPR ratio = 6.0 ms / ours; reference = cvxpy + "
+        "Clarabel per pose\n"
     )
-    print("| criterion | method | us/pose | CASPR fastest / ours |\n|---|---|---|---|")
+    t_base = t_ref / sub.size
+    print(
+        "| criterion | method | us/pose | CASPR fastest / ours | reference / ours (same run) |"
+        "\n|---|---|---|---|---|"
+    )
     for label, how, t in rows:
-        print(f"| {label} | {how} | {1e6 * t:.2f} | {CASPR_FASTEST / t:.0f}x |")
+        print(f"| {label} | {how} | {1e6 * t:.2f} | {CASPR_FASTEST / t:.0f}x | {t_base / t:.0f}x |")
     print(
         f"| wrench-closure at CASPR's (30, -30, 5) deg | CASPR (paper, not measured) | "
-        f"{1e6 * CASPR_FASTEST:.0f} to {1e6 * CASPR_SLOWEST:.0f} | 1x |"
+        f"{1e6 * CASPR_FASTEST:.0f} to {1e6 * CASPR_SLOWEST:.0f} | 1x | - |"
     )
 
 
