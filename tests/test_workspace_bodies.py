@@ -146,3 +146,60 @@ def test_obstacles_file(tmp_path: Path) -> None:
         load_obstacles(path)
     with pytest.raises(InputError, match="no such obstacles file"):
         load_obstacles(tmp_path / "none.toml")
+
+
+def test_mutated_bodies_give_input_errors_naming_the_key() -> None:
+    """Seeded mutations of the body tables (types, NaN, huge, negative, missing, extra keys,
+    wrong lengths): every file parses, or is refused with an InputError naming the file and a
+    key path inside the mutated table; no other exception, no warning."""
+    import random
+    import warnings
+
+    rng = random.Random(20261216)
+    values = [True, "x", [], [1, 2], [[0, 0, 0]] * 3, float("nan"), float("inf"), -1.0, 0, 1e300]
+    values += [{"a": 1}, [1.0, 2.0, 3.0], [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]]]
+    keys = ["shape", "centre", "size", "radius", "points", "name", "colour"]
+    shapes = ["sphere", "box", "hull", "cone", 3]
+    bases = [
+        {"shape": "hull", "points": [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]]},
+        {"shape": "box", "centre": [0.0, 0.0, 0.0], "size": [1.0, 1.0, 1.0]},
+    ]
+    accepted = 0
+    for case in range(80):
+        table = dict(bases[(case // 2) % 2])
+        for _ in range(rng.randint(1, 3)):
+            key = rng.choice(keys)
+            if rng.random() < 0.2:
+                table.pop(key, None)
+            else:
+                table[key] = rng.choice(shapes) if key == "shape" else rng.choice(values)
+        text = ", ".join(f"{k} = {toml_value(v)}" for k, v in table.items())
+        where, doc = (
+            ("platform.body", robot("", f"body = {{ {text} }}\n"))
+            if case % 2
+            else ("obstacles[1]", "obstacles = [{ " + text + " }]\n" + BASE)
+        )
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            try:
+                parse_robot(doc, "r.toml")
+                accepted += 1
+            except InputError as exc:
+                assert str(exc).startswith(f"r.toml: {where}"), (table, exc)
+    assert 0 < accepted < 40  # both outcomes are exercised
+
+
+def toml_value(value: object) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return f'"{value}"'
+    if isinstance(value, float) and value != value:
+        return "nan"
+    if isinstance(value, float) and value in (float("inf"), -float("inf")):
+        return "inf" if value > 0 else "-inf"
+    if isinstance(value, dict):
+        return "{ " + ", ".join(f"{k} = {toml_value(v)}" for k, v in value.items()) + " }"
+    if isinstance(value, list):
+        return "[" + ", ".join(toml_value(v) for v in value) + "]"
+    return repr(value)
