@@ -297,6 +297,7 @@ def test_csv_text_equals_a_per_row_writer() -> None:
             "--grid: give either",
         ),
         (["--slice", "w=1"], "--slice: expected AXIS=VALUE"),
+        (["--slice", "z=1"], "--slice: only with --plot"),
         (["--mesh", "ws.obj"], "--mesh ws.obj: expected a .stl or .ply"),
         (["--pose", "0", "0", "1", "0", "0", "0", "--out", "a.csv"], "--out: not with --pose"),
         (

@@ -302,6 +302,8 @@ def run(args: argparse.Namespace) -> int:
 
     criteria = _criteria(args.criterion)
     slice_at = _slice(args.slice)
+    if slice_at is not None and not args.plot:
+        raise InputError("--slice: only with --plot (it picks the plane of the figure)")
     if args.pose is not None:
         for flag in ("x", "y", "z", "grid", "orientation", "orientations"):
             if getattr(args, flag) is not None:
@@ -326,7 +328,7 @@ def run(args: argparse.Namespace) -> int:
     return run_grid(args, spec, test, axes, auto, orientations, slice_at)
 
 
-def report_files(args: argparse.Namespace, files: list[str]) -> None:
+def report_files(files: list[str]) -> None:
     """Name the written files on stderr."""
     for path in files:
         print(f"cdpr-sym workspace: wrote {path}", file=sys.stderr)

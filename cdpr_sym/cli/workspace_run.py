@@ -252,5 +252,5 @@ def run_grid(
                 f"{mesh['volume']:.6g} m^3"
             )
         print("\n".join(lines))
-    report_files(args, files)
+    report_files(files)
     return 0

@@ -5,6 +5,9 @@ capacity margin), total-orientation sets, boundaries found by bisection, volume 
 * :mod:`~cdpr_sym.workspace.orientation`: orientation sets and the total-orientation test.
 * :mod:`~cdpr_sym.workspace.boundary`: intervals along grid lines, volume with its error.
 * :mod:`~cdpr_sym.workspace.mesh`: the boundary as a closed triangle mesh, STL and PLY.
+* :mod:`~cdpr_sym.workspace.grid`: grids of combined criteria over orientation sets, streamed
+  in chunks (what ``cdpr-sym workspace`` runs), with CSV and figures.
+* :mod:`~cdpr_sym.workspace.plot`: figures that show inside and outside honestly.
 
 The grid workspace of one criterion at one orientation is :mod:`cdpr_sym.tension.workspace`.
 """
