@@ -16,6 +16,7 @@ Rows (single process unless said; wall time of the whole call, best of --repeat)
   command's path): wrench-feasible and wrench-closure with the C solver (the command's choice
   where ``cc`` exists) and with the numpy solver, interference (8 cables of 5 mm), capacity
   margin, and wrench-feasible + interference;
+* the core: one batch call of the generated C ``ipanema2_tension`` at rest (W, w_c, QP);
 * wrench-feasible on all cores; ``cdpr-sym workspace ... --out ws.csv`` end to end;
 * per-pose references on a random subset: cvxpy + Clarabel, and LP feasibility (HiGHS).
 
@@ -144,6 +145,13 @@ def main() -> None:
         results[(label, how)] = res
         rows.append((f"{label} at orientation 0", f"grid.evaluate, {how}", t / n))
     feasible = results[("wrench-feasible", "C solver")].inside.ravel()
+    from cdpr_sym.tension.csolver import CTension
+
+    ctension = CTension(spec)
+    poses0 = workspace.grid_poses(x, y, z, [0, 0, 0])
+    t_core, c_out = best_of(args.repeat, lambda: ctension.solve(poses0, None, None, None))
+    assert np.array_equal(c_out[0] == 0, feasible), "C core and command path verdicts differ"
+    rows.append(("wrench-feasible at orientation 0", "core: C ipanema2_tension batch", t_core / n))
     fast = results[("wrench-feasible", "numpy solver")].inside.ravel()
     assert np.array_equal(feasible, fast), "C and numpy verdicts differ"
     t_all, res_all = best_of(args.repeat, lambda: workspace.compute(spec, x, y, z, processes=cores))

@@ -57,8 +57,8 @@ orientations: --orientation TH PH PS (one, default 0 0 0) or --orientations SET:
   the midpoint rule with an error estimate from the grid of half as many lines per axis plus
   2 tol x area. --mesh FILE.stl|.ply: the closed boundary mesh (surface nets on the grid nodes,
   edge cuts by bisection to --tol), its volume by the divergence theorem.
-Large grids run in chunks of 16,384 poses on all cores with a progress bar; memory holds one
-byte per position (plus the margin for capacity), never all W matrices.
+Grids run in chunks of 16,384 poses (on all cores from 200,000 poses on) with a progress bar;
+memory holds one byte per position (plus the margin for capacity), never all W matrices.
 JSON keys: command, robot, status, criteria, orientations, grid, poses, inside, fraction,
 margin (capacity), boundary (volume, error, tol), mesh, files, seconds; with --pose: q,
 inside, verdicts, pairs, contacts, capacity_margin."""
