@@ -353,3 +353,22 @@ def test_plots_are_figures_with_a_legend_that_matches_the_map() -> None:
     assert lo <= margins.min() and hi >= margins.max() and lo < 0 < hi
     res = workspace.compute(spec, *axes, processes=1)
     assert isinstance(res.plot(), Figure)
+
+
+def test_grid_csv_equals_a_per_row_writer(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    rng = np.random.default_rng(5)
+    axes = [rng.normal(size=4), np.array([-0.1, 0.0, 1e-17]), rng.normal(size=5)]
+    inside = rng.random((4, 3, 5)) < 0.5
+    margin = rng.normal(size=(4, 3, 5))
+    margin[1, 2, 3] = np.nan
+    monkeypatch.setattr(grid, "CSV_ROWS", 20)  # blocks of one x plane
+    ws = grid.GridWorkspace(
+        *axes, inside, ("capacity",), OrientationSet.listed([[0, 0, 0]]), 0.0, margin
+    )
+    ws.write_csv(tmp_path / "g.csv")
+    rows = ["x,y,z,inside,margin"]
+    for i, a in enumerate(axes[0]):
+        for j, b in enumerate(axes[1]):
+            for k, c in enumerate(axes[2]):
+                rows.append(f"{a!r},{b!r},{c!r},{int(inside[i, j, k])},{margin[i, j, k]!r}")
+    assert (tmp_path / "g.csv").read_text() == "\n".join(rows) + "\n"

@@ -114,28 +114,28 @@ class GridWorkspace:
 
     def write_csv(self, path: str | Path) -> None:
         """Rows ``x,y,z,inside`` (and ``margin`` when computed) with a header, x slowest;
-        numbers as the shortest text that reads back to the same double
-        (:func:`cdpr_sym.tension.workspace.csv_text`), written in blocks of x planes."""
-        from cdpr_sym.tension.workspace import csv_text
-
+        numbers as the shortest text that reads back to the same double (``repr``). Each axis
+        value is formatted once and the rows of a block of x planes are joined by numpy
+        (no Python loop per row, except ``repr`` of each margin)."""
         header = ["x", "y", "z", "inside"] + (["margin"] if self.margin is not None else [])
         per_plane = max(1, self.y.size * self.z.size)
         step = max(1, CSV_ROWS // per_plane)
-        gy, gz = (a.ravel() for a in np.meshgrid(self.y, self.z, indexing="ij"))
+        prefix = np.array([f"{float(v)!r}," for v in self.x], dtype=object)
+        yz = [f"{float(b)!r},{float(c)!r}," for b in self.y for c in self.z]
+        suffix = [np.array([t + flag for t in yz], dtype=object) for flag in ("0", "1")]
         try:
             with Path(path).open("w", encoding="utf-8") as handle:
                 handle.write(",".join(header) + "\n")
                 for i in range(0, self.x.size, step):
-                    xs = self.x[i : i + step]
-                    columns = [
-                        np.repeat(xs, per_plane),
-                        np.tile(gy, len(xs)),
-                        np.tile(gz, len(xs)),
-                        self.inside[i : i + step].ravel(),
-                    ]
+                    inside = self.inside[i : i + step].reshape(-1, per_plane)
+                    rows = (
+                        np.repeat(prefix[i : i + step], per_plane)
+                        + np.where(inside, suffix[1][None, :], suffix[0][None, :]).ravel()
+                    )
                     if self.margin is not None:
-                        columns.append(self.margin[i : i + step].ravel())
-                    handle.write(csv_text(header, columns).partition("\n")[2])
+                        values = self.margin[i : i + step].ravel().tolist()
+                        rows = rows + np.array([f",{v!r}" for v in values], dtype=object)
+                    handle.write("\n".join(rows.tolist()) + "\n")
         except OSError as exc:
             raise InputError(f"{path}: cannot write the CSV: {exc.strerror}") from None
 
