@@ -370,5 +370,7 @@ def test_grid_csv_equals_a_per_row_writer(tmp_path: Path, monkeypatch: pytest.Mo
     for i, a in enumerate(axes[0]):
         for j, b in enumerate(axes[1]):
             for k, c in enumerate(axes[2]):
-                rows.append(f"{a!r},{b!r},{c!r},{int(inside[i, j, k])},{margin[i, j, k]!r}")
+                cells = [float(a), float(b), float(c)]
+                text = ",".join(repr(v) for v in cells)
+                rows.append(f"{text},{int(inside[i, j, k])},{float(margin[i, j, k])!r}")
     assert (tmp_path / "g.csv").read_text() == "\n".join(rows) + "\n"
