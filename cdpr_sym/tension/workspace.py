@@ -31,6 +31,7 @@ import os
 import shlex
 import shutil
 import time
+import weakref
 from pathlib import Path
 from typing import Any
 
@@ -54,7 +55,15 @@ MIN_POOL_POSES = 200_000
 C_MIN_POSES = 4096
 METHODS = ("auto", "c", "fast")
 #: Solvers built in this process, by (robot digest, method).
-_SOLVERS: dict[tuple[str, str], TensionSolver] = {}
+_SOLVERS: dict[tuple[str, str], Any] = {}
+#: Robot digests by spec object (a digest is a JSON dump and a SHA-256: once per spec).
+_DIGESTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _digest(spec: RobotSpec) -> str:
+    if spec not in _DIGESTS:
+        _DIGESTS[spec] = spec.digest()
+    return _DIGESTS[spec]
 
 
 @dataclasses.dataclass
@@ -139,13 +148,13 @@ def c_compiler_found() -> bool:
 def pick_method(spec: RobotSpec, poses: int) -> str:
     """``c`` for at least :data:`C_MIN_POSES` poses (or once a C solver of this robot is built
     in this process) when a compiler is found, else ``fast``."""
-    if (spec.digest(), "c") in _SOLVERS:
+    if (_digest(spec), "c") in _SOLVERS:
         return "c"
     return "c" if poses >= C_MIN_POSES and c_compiler_found() else "fast"
 
 
 def _solver(spec: RobotSpec, method: str) -> TensionSolver:
-    key = (spec.digest(), method)
+    key = (_digest(spec), method)
     if key not in _SOLVERS:
         if len(_SOLVERS) >= 8:
             _SOLVERS.clear()
@@ -162,7 +171,7 @@ def _feasible(spec: RobotSpec, poses: np.ndarray, method: str) -> np.ndarray:
         try:
             return _solver(spec, "c").solve(poses).status == OPTIMAL
         except (CdprError, OSError):  # no working compiler after all: the numpy solver
-            _SOLVERS.pop((spec.digest(), "c"), None)
+            _SOLVERS.pop((_digest(spec), "c"), None)
     w_mat = wrench_matrices(spec, poses)
     return _solver(spec, "fast").solve_matrices(w_mat, static_wrench(spec, poses)).status == OPTIMAL
 
@@ -170,16 +179,17 @@ def _feasible(spec: RobotSpec, poses: np.ndarray, method: str) -> np.ndarray:
 def _closure(spec: RobotSpec, poses: np.ndarray, method: str) -> np.ndarray:
     """Wrench closure (:func:`~cdpr_sym.tension.structure.wrench_closure`); with ``c`` the
     QP min |f|^2, W f = 0, 1 <= f <= CLOSURE_RATIO by the generic C QP of ``<name>_tension``,
-    each optimal answer checked by :func:`~cdpr_sym.tension.structure.closure_certificate`
-    and every pose it leaves undecided or whose answer fails the check decided by the LP."""
+    each optimal answer checked by :func:`~cdpr_sym.tension.structure.closure_certificate`;
+    the poses it leaves undecided or whose answer fails the check go the numpy way (its QP and
+    certificate, then the LP)."""
     w_mat = wrench_matrices(spec, poses)
     if method != "c":
         return wrench_closure(w_mat)
     from cdpr_sym.errors import CdprError
     from cdpr_sym.tension.csolver import CTension
-    from cdpr_sym.tension.structure import CLOSURE_RATIO, closure_certificate, wrench_closure_lp
+    from cdpr_sym.tension.structure import CLOSURE_RATIO, closure_certificate
 
-    key = (spec.digest(), "c-qp")
+    key = (_digest(spec), "c-qp")
     try:
         if key not in _SOLVERS:
             _SOLVERS[key] = CTension(spec)
@@ -194,8 +204,9 @@ def _closure(spec: RobotSpec, poses: np.ndarray, method: str) -> np.ndarray:
     out = np.zeros(n, dtype=bool)
     good = np.flatnonzero(status == OPTIMAL)
     out[good] = closure_certificate(w_mat[good], f[good], CLOSURE_RATIO)
-    for i in np.flatnonzero((status < 0) | ((status == OPTIMAL) & ~out)):
-        out[i] = wrench_closure_lp(w_mat[i], CLOSURE_RATIO)
+    redo = np.flatnonzero((status < 0) | ((status == OPTIMAL) & ~out))
+    if redo.size:  # the numpy path (its QP, certificate, then the LP) on the few left
+        out[redo] = wrench_closure(w_mat[redo])
     return out
 
 
