@@ -307,7 +307,9 @@ def run(args: argparse.Namespace) -> int:
     if args.pose is not None:
         for flag in ("x", "y", "z", "grid", "orientation", "orientations"):
             if getattr(args, flag) is not None:
-                raise InputError(f"--{flag}: not with --pose (it gives the orientation too)")
+                raise InputError(
+                    f"--{flag}: not with --pose (which gives the position and orientation)"
+                )
         if args.boundary:
             raise InputError("--boundary: not with --pose")
     _check_outputs(args)
