@@ -374,3 +374,39 @@ def test_grid_csv_equals_a_per_row_writer(tmp_path: Path, monkeypatch: pytest.Mo
                 text = ",".join(repr(v) for v in cells)
                 rows.append(f"{text},{int(inside[i, j, k])},{float(margin[i, j, k])!r}")
     assert (tmp_path / "g.csv").read_text() == "\n".join(rows) + "\n"
+
+
+def test_pose_platform_body_pairs_match_sampling(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    """A platform box around some attachment points: the cables that run inside it (sampled
+    along each segment, in the platform frame) are the pairs [cable, "platform"]."""
+    from cdpr_sym.robot import builtin_path
+
+    text = (
+        builtin_path("ipanema1")
+        .read_text()
+        .replace(
+            "[platform]\n",
+            '[platform]\nbody = { shape = "box", centre = [0.1, 0, 0], size = [0.2, 0.3, 0.1] }\n',
+            1,
+        )
+    )
+    path = tmp_path / "r.toml"
+    path.write_text(text)
+    spec = load_robot(str(path))
+    q = spec.home + np.array([0.1, -0.2, 0.1, 0.1, -0.05, 0.2])
+    argv = ["workspace", str(path), "--criterion", "interference", "--pose", *map(str, q)]
+    code, doc, _ = run([*argv, "--json"], capsys)
+    rot = problem.rotations(q[None, 3:6])[0]
+    s = np.linspace(1e-3, 1.0, 2000)[:, None]
+    expected = set()
+    for i in range(spec.num_cables):
+        p = q[:3] + rot @ spec.attachments[i]
+        pts = p + s * (spec.anchors[i] - p)  # from the attachment towards the anchor
+        local = (pts - q[:3]) @ rot  # platform frame
+        inside = np.all(np.abs(local - [0.1, 0, 0]) < [0.1, 0.15, 0.05], axis=1)
+        if inside.any():
+            expected.add((i + 1, "platform"))
+    assert expected == {(2, "platform"), (3, "platform"), (6, "platform"), (7, "platform")}
+    assert code == 3 and {tuple(p) for p in doc["pairs"]} == expected
