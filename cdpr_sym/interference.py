@@ -47,6 +47,7 @@ __all__ = [
     "Interference",
     "segment_distance",
     "box",
+    "solid",
 ]
 
 #: Smallest motion [m] to which :meth:`Interference.along` subdivides an interval.
@@ -57,7 +58,7 @@ CONTACT_RTOL = 1e-12
 #: Relative length of a segment inside a convex body below which it only touches it.
 INSIDE_RTOL = 1e-9
 #: Poses per vectorised block in :meth:`Interference.free`.
-CHUNK = 256
+CHUNK = 1024
 #: Angle [rad] below which two cables with a common end point lie on one line.
 PARALLEL_ANGLE = 1e-9
 
@@ -195,6 +196,15 @@ def _clip_inside(
     return t0, t1
 
 
+def solid(body) -> Sphere | Polyhedron:  # noqa: ANN001 - a cdpr_sym.bodies.Body
+    """The :class:`Sphere` or :class:`Polyhedron` of a robot file's body."""
+    if body.shape == "sphere":
+        return Sphere(body.name, np.asarray(body.centre, dtype=float), float(body.radius))
+    if body.shape == "box":
+        return box(body.name, body.centre, body.size)
+    return Polyhedron.hull(body.name, body.points)
+
+
 class Interference:
     """Interference checks of one robot.
 
@@ -231,6 +241,24 @@ class Interference:
         self._shared_attach = np.linalg.norm(b[i] - b[j], axis=1) <= 1e-12 * (1 + np.abs(b).max())
         self._size = 1.0 if platform is None else float(np.ptp(platform.points, axis=0).max())
         self._tol = CONTACT_RTOL * float(np.abs(a).max() + np.abs(b).max() + 1.0)
+
+    @classmethod
+    def from_spec(cls, spec, obstacles: Sequence = ()) -> Interference:  # noqa: ANN001
+        """The checks a robot file describes: cable diameters from its cable models
+        (``[cable]`` or per cable ``diameter``; 0 where none is given), its
+        ``[platform.body]`` and its ``[[obstacles]]`` plus ``obstacles``
+        (:class:`cdpr_sym.bodies.Body`, e.g. from :func:`cdpr_sym.bodies.load_obstacles`)."""
+        diameters = np.zeros(spec.num_cables)
+        if spec.cable_models is not None:
+            diameters = np.nan_to_num(spec.cable_models.diameter, nan=0.0)
+        body = spec.platform_body
+        platform = None if body is None else solid(body)
+        return cls(
+            spec,
+            diameters,
+            platform,
+            [solid(b) for b in (*spec.obstacles, *obstacles)],
+        )
 
     # --- per pose --------------------------------------------------------------------------
 
@@ -319,17 +347,40 @@ class Interference:
         return free, contacts
 
     def free(self, q: np.ndarray) -> np.ndarray:
-        """(N,) bool: no interference at each pose (the fast path of :meth:`check`)."""
+        """(N,) bool: no interference at each pose (the fast path of :meth:`check`; the
+        cable pairs through :func:`cdpr_sym.clearance.pairs_clear`)."""
+        from cdpr_sym.clearance import pairs_clear
+
         q = as_poses(q)
         if q.shape[0] > CHUNK:  # blocks keep the work arrays in cache and memory bounded
             return np.concatenate(
                 [self.free(q[k : k + CHUNK]) for k in range(0, q.shape[0], CHUNK)]
             )
-        ok = np.all(self.cable_clearances(q) > 0, axis=1)
+        rot = rotations(q[:, 3:6])
+        # attachment points, coordinate-major (3, N, m)
+        b = self.spec.attachments
+        pts = np.empty((3, q.shape[0], b.shape[0]))
+        for k in range(3):
+            pts[k] = q[:, k : k + 1] + sum(rot[:, k, n : n + 1] * b[None, :, n] for n in range(3))
+        anchors = self.spec.anchors.T
+        i, j = self.pairs.T
+        shared = self._shared_anchor | self._shared_attach
+        apart = ~shared
+        limit = 0.5 * (self.diameters[i] + self.diameters[j]) + self._tol
+        ok = pairs_clear(anchors, pts, i[apart], j[apart], limit[apart])
+        if shared.any():  # a common end: contact only when the two lie along one line
+            u = pts[:, :, i[shared]] - anchors[:, None, i[shared]]
+            v = pts[:, :, j[shared]] - anchors[:, None, j[shared]]
+            uv, uu, vv = (
+                x[0] * y[0] + x[1] * y[1] + x[2] * y[2] for x, y in ((u, v), (u, u), (v, v))
+            )
+            cos = uv / np.sqrt(uu * vv)
+            ok &= ~np.any(np.arccos(np.clip(np.abs(cos), -1, 1)) <= PARALLEL_ANGLE, axis=1)
         if any(isinstance(o, Sphere) for o in self.obstacles):
             ok &= np.all(self.sphere_clearances(q) > 0, axis=(1, 2))
-        for mask, _, _ in self._polyhedron_hits(q):
-            ok &= ~mask.any(axis=1)
+        if self.platform is not None or any(isinstance(o, Polyhedron) for o in self.obstacles):
+            for mask, _, _ in self._polyhedron_hits(q):
+                ok &= ~mask.any(axis=1)
         return ok
 
     # --- along a motion ----------------------------------------------------------------------
