@@ -32,10 +32,14 @@ PLATFORM = "#7a3db8"
 #: Line colour and style of each controller, the same in every figure (dashed styles keep
 #: overlapping responses visible).
 CONTROLLER_STYLES = {
-    "rnac": {"color": "C0", "ls": "-", "lw": 1.6},
+    "rnac": {"color": "C0", "ls": "-", "lw": 1.8},
     "pd": {"color": "C1", "ls": "-", "lw": 1.1},
     "ctc": {"color": "C2", "ls": "-", "lw": 1.1},
     "rnac-frozen": {"color": "C3", "ls": (0, (4, 2)), "lw": 1.3},
+    "pid": {"color": "C4", "ls": "-", "lw": 1.1},
+    "pid-ff": {"color": "C5", "ls": (0, (6, 2)), "lw": 1.5},
+    "ctc-exact": {"color": "0.35", "ls": ":", "lw": 1.5},
+    "rnac-const": {"color": "C6", "ls": (0, (2, 1)), "lw": 1.3},
 }
 POSITION_NORM = f"|e_xyz| [{POSITION_UNIT[0]}]"
 ORIENTATION_NORM = f"|e_angles| [{ORIENTATION_UNIT[0]}]"
@@ -408,4 +412,49 @@ def track_figure(
     _shared_legend(fig, legend_axes, 6)
     fig.suptitle(title, fontsize=10)
     fig.tight_layout(rect=(0, 0.05, 1, 1))
+    return fig
+
+
+def cdf_figure(
+    runs: Mapping[str, Mapping[str, Mapping[str, np.ndarray]]],
+    metrics: Sequence[tuple[str, str, float]],
+    labels: Mapping[str, str],
+    title: str,
+) -> Any:
+    """Empirical CDFs of Monte Carlo metrics: one row per scenario, one column per metric.
+
+    Parameters
+    ----------
+    runs : mapping
+        scenario -> controller -> metric -> values over the draws (NaN: the run did not end
+        ok; left out, so a curve that stops below 1 shows the share of such runs).
+    metrics : sequence of (name, axis label, scale)
+        The metrics drawn, each scaled (e.g. 1e3 for mm).
+    labels : mapping
+        controller -> legend label.
+    title : str
+        Figure title.
+    """
+    rows, cols = len(runs), len(metrics)
+    fig = _figure(5.2 * cols, 3.4 * rows + 0.8)
+    axes = np.atleast_2d(fig.subplots(rows, cols, squeeze=False))
+    for i, (scenario, by) in enumerate(runs.items()):
+        for j, (name, label, scale) in enumerate(metrics):
+            ax = axes[i, j]
+            for c, values in by.items():
+                v = np.asarray(values[name], dtype=float)
+                n = v.size
+                v = np.sort(scale * v[np.isfinite(v)])
+                if v.size == 0 or n == 0:
+                    continue
+                y = np.arange(1, v.size + 1) / n
+                ax.step(v, y, where="post", label=labels.get(c, c), **_style(c))
+            ax.set_xscale("log")
+            ax.set_ylim(0, 1.02)
+            ax.set_xlabel(label)
+            ax.set_ylabel(f"{scenario}: share of draws")
+            ax.grid(alpha=0.3, which="both")
+    fig.suptitle(title)
+    fig.tight_layout(rect=(0, 0.1, 1, 1))
+    _shared_legend(fig, axes[0, 0], ncol=min(4, max(1, len(labels))))
     return fig

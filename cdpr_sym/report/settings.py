@@ -2,11 +2,26 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from cdpr_sym.sim.scenarios import SCENARIOS
 
-CONTROLLERS = ("rnac", "pd", "ctc", "rnac-frozen")
+#: The deterministic comparison (every controller of the catalog but the ablation's).
+CONTROLLERS = ("rnac", "pid-ff", "ctc", "ctc-exact", "pid", "pd", "rnac-frozen")
+#: The Monte Carlo's: every controller of :data:`cdpr_sym.control.CONTROLLERS`.
+MC_CONTROLLERS = (
+    "rnac", "pid-ff", "ctc", "ctc-exact", "pid", "pd", "rnac-frozen", "rnac-const",
+)  # fmt: skip
+#: Upper ends of the uniform sizes of the Monte Carlo's model errors (the sign or direction
+#: of each is random: :mod:`cdpr_sym.sim.uncertainty`): fractions of mass and inertia, metres
+#: for the CoM, the anchors and the attachments.
+MC_UNCERTAINTY = {
+    "mass_error": 0.25,
+    "inertia_error": 0.25,
+    "com_error": 0.02,
+    "anchor_error": 0.005,
+    "attachment_error": 0.002,
+}
 
 
 @dataclass(frozen=True)
@@ -50,6 +65,18 @@ class ReportSettings:
         loop.
     processes : int or None
         Worker processes for the simulations (None: one per core).
+    mc_draws, mc_seed : int
+        Draws of the uncertainty per controller and scenario, and their seed.
+    mc_scenarios : tuple of (str, float)
+        The Monte Carlo's scenarios and their simulated seconds.
+    mc_controllers : tuple of str
+        The controllers of the Monte Carlo.
+    mc_uncertainty : dict
+        Upper ends of the error sizes (:data:`MC_UNCERTAINTY`).
+    mc_noise : float
+        Standard deviation of the noise on the measured q [m, rad].
+    mc_velocity : str
+        ``filtered`` (the filtered derivative of the measured q) or ``exact``.
     """
 
     quick: bool = False
@@ -68,6 +95,13 @@ class ReportSettings:
     dt: float = 1e-3
     loop: str = "c"
     processes: int | None = None
+    mc_draws: int = 100
+    mc_seed: int = 1
+    mc_scenarios: tuple[tuple[str, float], ...] = (("step-z", 4.0), ("track-xy", 10.0))
+    mc_controllers: tuple[str, ...] = MC_CONTROLLERS
+    mc_uncertainty: dict = field(default_factory=lambda: dict(MC_UNCERTAINTY))
+    mc_noise: float = 1e-5
+    mc_velocity: str = "filtered"
 
     @classmethod
     def full(cls) -> ReportSettings:
@@ -88,6 +122,8 @@ class ReportSettings:
             region_grid=31,
             step_duration=5.0,
             track_duration=10.0,
+            mc_draws=12,
+            mc_scenarios=(("step-z", 2.0), ("track-xy", 3.0)),
         )
 
     def duration(self, scenario: str, default: float) -> float:

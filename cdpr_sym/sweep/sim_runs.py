@@ -8,7 +8,9 @@ the mass is a model error the controller must live with (``ctc``, the oracle, ge
 model as always). Each run is one call of :func:`cdpr_sym.sim.closed_loop.simulate` with the
 perturbed robot as its ``plant_spec`` and the worker's cache (:mod:`cdpr_sym.sweep.tasks`),
 so the models, the control law and the compiled loop are built once per worker process and
-serve every run that differs only by its seed, noise, scenario and duration.
+serve every run that differs only by its seed, noise, scenario and duration, and, through the
+parametric build (``simulate(parametric=True)``), by the drawn mass, CoM, inertia, anchors and
+attachments: a Monte Carlo over model errors compiles its loop once per controller.
 """
 
 from __future__ import annotations
@@ -84,4 +86,5 @@ def simulate_run(
         cables=opts.get("cables", "rigid"),
         cache=cached,
         law_options=LawOptions.from_mapping(opts),
+        parametric=True,
     )

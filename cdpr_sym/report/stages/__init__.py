@@ -11,6 +11,7 @@ from cdpr_sym.report.stages.base import COORDINATES, Stage, StageContext, StageF
 from cdpr_sym.report.stages.closed_loop import simulations_stage
 from cdpr_sym.report.stages.codegen import codegen_stage
 from cdpr_sym.report.stages.hinf import hinf_stage
+from cdpr_sym.report.stages.monte_carlo import monte_carlo_stage
 from cdpr_sym.report.stages.paper_audit import paper_audit_stage, summary_table
 from cdpr_sym.report.stages.robot import robot_stage
 from cdpr_sym.report.stages.tension import tension_stage
@@ -27,6 +28,7 @@ __all__ = [
     "StageFailure",
     "codegen_stage",
     "hinf_stage",
+    "monte_carlo_stage",
     "package_version",
     "paper_audit_stage",
     "robot_stage",
@@ -46,6 +48,7 @@ STAGES: tuple[Stage, ...] = (
     Stage("tension", "Tension distribution along track-xy", tension_stage),
     Stage("hinf", "H-infinity check of the controller design", hinf_stage),
     Stage("paper-audit", "Audit of the paper's design", paper_audit_stage),
-    Stage("simulations", "Closed loop: RNAC, PD, CTC, RNAC-frozen", simulations_stage),
+    Stage("simulations", "Closed loop: the controllers with one model error", simulations_stage),
+    Stage("monte-carlo", "Closed loop under uncertainty: Monte Carlo", monte_carlo_stage),
     Stage("versions", "Versions", versions_stage),
 )

@@ -1,4 +1,5 @@
-"""Stage 8: the closed-loop comparison of RNAC, PD, CTC and RNAC-frozen."""
+"""Stage 8: the closed-loop comparison of the controllers with one deterministic model error
+(the Monte Carlo of stage 9 draws them)."""
 
 from __future__ import annotations
 
@@ -30,7 +31,7 @@ def _unit(coords: list[int]) -> tuple[str, float]:
 
 
 def simulations_stage(ctx: StageContext, section: Section) -> None:
-    """RNAC vs PD vs CTC vs RNAC-frozen on the scenarios, with a model mismatch."""
+    """Every controller of the settings on the scenarios, with one model mismatch."""
     from cdpr_sym.control import linear_gains
     from cdpr_sym.report.simulations import RunSpec, run_all
     from cdpr_sym.robust import check_design
@@ -86,12 +87,23 @@ def simulations_stage(ctx: StageContext, section: Section) -> None:
             "every step (a saturated step applies the closest feasible tensions). RNAC: the "
             f"paper's design (k1 = {gains.k1:g}, k2 = {gains.k2:g}, kappa = {gains.kappa:g}, "
             f"rho^2 = {gains.rho2:g}, eta = {gains.eta1:g}, {gains.neurons} neurons) through "
-            "the wrong model; RNAC-frozen: the same with its learning rates 0; PD: joint-space "
-            "PD with gravity compensation from the wrong model; CTC: computed torque with the "
-            "exact model (what perfect model knowledge gives). PD and CTC use the RNAC's fixed "
-            f"linear feedback, k_p = {kp:.4g}, k_d = {kd:.4g} (see cdpr_sym.control). Steps of "
-            "0.05 m or 0.05 rad from home (the paper's Figs 8-11), track-xy: a figure eight in "
-            "x-y (Figs 6-7)."
+            "the wrong model. Every controller has the same linear feedback (the `paper` gain "
+            f"preset): the PD-type laws k_p = {kp:.4g}, k_d = {kd:.4g}, the RNAC's fixed part; "
+            "the PID-type laws the RNAC linearised at e = 0 (the same closed-loop poles, "
+            "cdpr_sym.control.tuning). The controllers:"
+        )
+    )
+    from cdpr_sym.control.catalog import CONTROLLERS as CATALOG
+
+    section.blocks.append(
+        BulletList(
+            [f"{CATALOG[c].label} (`{c}`): {CATALOG[c].description}" for c in st.controllers]
+        )
+    )
+    section.blocks.append(
+        Paragraph(
+            "Steps of 0.05 m or 0.05 rad from home (the paper's Figs 8-11), track-xy: a figure "
+            "eight in x-y (Figs 6-7)."
         )
     )
     durations = ", ".join(f"{s} {st.duration(s, defaults[s]):g} s" for s in st.scenarios)
@@ -241,11 +253,14 @@ def simulations_stage(ctx: StageContext, section: Section) -> None:
     coords = POSITION if lead == "track-xy" else _moved(lead)
     unit, scale = _unit(coords)
     parts = []
-    for c in st.controllers:
+    fair = [c for c in ("rnac", "pid-ff", "ctc") if c in st.controllers]
+    others = [c for c in st.controllers if c not in fair]
+    for c in fair + others:
         rec = by.get((lead, c))
         if rec is not None:
             rms = np.sqrt(np.sum(np.asarray(rec.summary["rms_error"])[coords] ** 2))
-            parts.append(f"{c} {num(scale * rms, 3)}")
+            tag = " (oracle)" if CATALOG[c].oracle else ""
+            parts.append(f"{c}{tag} {num(scale * rms, 3)}")
     section.summary = (
         f"{len(runs)} runs, mismatch {st.mismatch:g}; RMS "
         + ("position error |e_xyz|" if lead == "track-xy" else "error")

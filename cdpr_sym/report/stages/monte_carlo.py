@@ -1,0 +1,309 @@
+"""Stage 9: the closed loop under uncertainty, a Monte Carlo on the sweep engine.
+
+Every controller of :data:`cdpr_sym.control.CONTROLLERS` runs the same draws (common random
+numbers: a draw depends on its sample only, :mod:`cdpr_sym.sweep.sampling`) of the model
+errors, the measurement noise and the velocity estimate, on a step and on track-xy, at the
+paper's gains (the ``paper`` preset: equal closed-loop poles for the linear parts). The runs are
+two studies of ``cdpr-sym sweep`` on one local Dask cluster, with the loop built once per
+controller (``simulate(parametric=True)``). The section reports the median and the 5-95 %
+band of each metric per controller, the empirical CDFs, the ablation (the RNAC against one
+constant neuron and against ``pid-ff``, paired over the draws) and a summary that names the fair
+comparison (RNAC, ``pid-ff`` and ``ctc`` at equal gains); ``ctc-exact`` is labelled an oracle.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import os
+import time
+import warnings
+from typing import Any
+
+import numpy as np
+
+from cdpr_sym.report.document import BulletList, Figure, Paragraph, Section, Table, num
+from cdpr_sym.report.stages.base import StageContext, StageFailure
+
+#: (metric, column label, unit, scale from SI) of the tables.
+METRICS = (
+    ("position_rms", "position RMS", "mm", 1e3),
+    ("position_max", "position max", "mm", 1e3),
+    ("orientation_rms", "orientation RMS", "mrad", 1e3),
+    ("steady_state_error", "steady state", "mm", 1e3),
+    ("tension_rate_rms", "tension rate RMS", "N/s", 1.0),
+    ("saturated_fraction", "saturated", "%", 100.0),
+)
+#: The fair comparison at equal gains, and the oracle.
+FAIR = ("rnac", "pid-ff", "ctc")
+ORACLE = "ctc-exact"
+
+
+def study_text(settings: Any, scenario: str, duration: float) -> str:
+    """The TOML of the study of one scenario (the robot is set afterwards)."""
+    u = settings.mc_uncertainty
+    controllers = ", ".join(f'"{c}"' for c in settings.mc_controllers)
+    lines = [
+        'task = "simulate"',
+        'robot = "ipanema1"',
+        f'description = "cdpr-sym report: Monte Carlo on {scenario}"',
+        f"samples = {settings.mc_draws}",
+        f"seed = {settings.mc_seed}",
+        "[options]",
+        f'scenario = "{scenario}"',
+        f"duration = {duration!r}",
+        f"dt = {settings.dt!r}",
+        f"noise = {settings.mc_noise!r}",
+        f'velocity = "{settings.mc_velocity}"',
+        'loop = "c"',
+        "[parameters.controller]",
+        f"values = [{controllers}]",
+    ]
+    for name, high in u.items():
+        lines += [f"[parameters.{name}]", f"uniform = [0.0, {high!r}]"]
+    return "\n".join(lines) + "\n"
+
+
+def _run(ctx: StageContext) -> tuple[dict[str, Any], float, int]:
+    """Both studies on one local cluster: {scenario: pyarrow table}, wall time, workers."""
+    from distributed import LocalCluster
+
+    from cdpr_sym.sweep.engine import run_study
+    from cdpr_sym.sweep.results import read_results
+    from cdpr_sym.sweep.study import parse_study
+
+    st = ctx.settings
+    workers = max(1, st.processes or os.cpu_count() or 1)
+    start = time.perf_counter()
+    logging.getLogger("distributed").setLevel(logging.ERROR)
+    with warnings.catch_warnings():  # "port 8787 in use" when another cluster runs
+        warnings.simplefilter("ignore", UserWarning)
+        cluster = LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+            silence_logs=logging.CRITICAL,
+        )
+    tables = {}
+    try:
+        total = len(st.mc_scenarios)
+        for k, (scenario, duration) in enumerate(st.mc_scenarios):
+            study = parse_study(study_text(st, scenario, duration), f"monte-carlo-{scenario}")
+            study = dataclasses.replace(study, robot=ctx.spec, robot_ref=ctx.spec.name)
+            folder = ctx.folder / "monte_carlo" / scenario
+            run_study(
+                study,
+                folder,
+                scheduler=cluster.scheduler_address,
+                force=True,
+                progress=lambda done, n, k=k: ctx.progress((k + done / n) / total),
+            )
+            tables[scenario] = read_results(folder)[0]
+    finally:
+        cluster.close(timeout=10)
+    return tables, time.perf_counter() - start, workers
+
+
+def _column(table: Any, name: str) -> np.ndarray:
+    return np.array([np.nan if v is None else float(v) for v in table.column(name).to_pylist()])
+
+
+def _split(table: Any, controllers: tuple[str, ...], draws: int) -> dict[str, dict[str, Any]]:
+    """Per controller: its rows' metrics in the order of the draws (NaN where the run did not
+    end ok, so that the draws stay paired), the statuses and the count of ok runs."""
+    names = table.column("controller").to_pylist()
+    status = np.array(table.column("status").to_pylist())
+    samples = np.array(table.column("run").to_pylist()) % draws
+    out = {}
+    for c in controllers:
+        rows = np.array([n == c for n in names])
+        order = np.argsort(samples[rows])
+        values = {}
+        for metric, *_ in METRICS:
+            v = _column(table, metric)[rows][order]
+            v[status[rows][order] != "ok"] = np.nan
+            values[metric] = v
+        statuses = status[rows][order]
+        out[c] = {"values": values, "status": statuses, "ok": int(np.sum(statuses == "ok"))}
+    return out
+
+
+def _band(values: np.ndarray) -> tuple[float, float, float] | None:
+    v = values[np.isfinite(values)]
+    if v.size == 0:
+        return None
+    lo, med, hi = np.quantile(v, [0.05, 0.5, 0.95])
+    return float(lo), float(med), float(hi)
+
+
+def _cell(values: np.ndarray, scale: float) -> str:
+    b = _band(values)
+    if b is None:
+        return "-"
+    lo, med, hi = (scale * x for x in b)
+    return f"{num(med, 3)} [{num(lo, 3)}, {num(hi, 3)}]"
+
+
+def _label(c: str) -> str:
+    from cdpr_sym.control.catalog import CONTROLLERS
+
+    return CONTROLLERS[c].label
+
+
+def _paired(a: np.ndarray, b: np.ndarray) -> tuple[float, float, int] | None:
+    """(median of a/b, fraction of draws where a < b, draws) over the draws both ran."""
+    ok = np.isfinite(a) & np.isfinite(b) & (b > 0)
+    if not ok.any():
+        return None
+    return float(np.median(a[ok] / b[ok])), float(np.mean(a[ok] < b[ok])), int(ok.sum())
+
+
+def _comparison(rnac: np.ndarray, other: np.ndarray, name: str, metric: str) -> str:
+    p = _paired(rnac, other)
+    if p is None:
+        return f"RNAC against {name}: no draw where both ran"
+    ratio, better, n = p
+    verdict = "lower" if ratio < 0.98 else ("higher" if ratio > 1.02 else "within 2 % of")
+    text = "than" if verdict != "within 2 % of" else ""
+    return (
+        f"RNAC against {name} ({metric}, the same {n} draws): median ratio {ratio:.3f}, so "
+        f"the RNAC's is {verdict} {text} {name}'s".replace("  ", " ")
+        + f"; the RNAC is better in {100 * better:.0f} % of the draws"
+    )
+
+
+def monte_carlo_stage(ctx: StageContext, section: Section) -> None:
+    """Every controller on the same draws of the uncertainty, on a step and on track-xy."""
+    from cdpr_sym.control.catalog import CONTROLLERS as CATALOG
+    from cdpr_sym.report import figures
+
+    spec, st = ctx.spec, ctx.settings
+    if ctx.shared.get("home_feasible", (True, ""))[0] is False:
+        raise StageFailure("not run: the home pose is not wrench-feasible")
+    tables, wall, workers = _run(ctx)
+    u = st.mc_uncertainty
+    drums = "on (the robot's [winch] table)" if spec.winch is not None else "none (no [winch])"
+    section.blocks.append(
+        Paragraph(
+            f"Each controller runs the **same {st.mc_draws} draws** (seed {st.mc_seed}) of: the "
+            f"controller's mass and inertia off by up to {100 * u['mass_error']:g} % and "
+            f"{100 * u['inertia_error']:g} % (size uniform, sign random), its centre of mass by "
+            f"up to {1e3 * u['com_error']:g} mm in a random direction; each anchor and "
+            f"attachment of the plant moved by up to {1e3 * u['anchor_error']:g} mm and "
+            f"{1e3 * u['attachment_error']:g} mm in its own random direction (errors only the "
+            f"plant knows); noise of {st.mc_noise:g} (m, rad) standard deviation on the measured "
+            f"q; the velocity {st.mc_velocity} (a first-order filtered derivative of the "
+            f"measured q); drums {drums}. Gains: the paper's design for every controller "
+            "(the `paper` preset: the PD-type laws use the RNAC's linear feedback, the PID-type "
+            "laws the RNAC linearised at e = 0, i.e. the same closed-loop poles). "
+            f"{len(st.mc_controllers)} controllers x {len(tables)} scenarios x "
+            f"{st.mc_draws} draws = {len(st.mc_controllers) * len(tables) * st.mc_draws} runs "
+            f"as `cdpr-sym sweep` studies on a local Dask cluster of {workers} worker(s), the "
+            f"C loop built once per controller, in {wall:.1f} s. The runs' rows are in "
+            "monte_carlo/<scenario>/*.parquet (`cdpr-sym sweep --summarize` redraws them)."
+        )
+    )
+    section.blocks.append(
+        BulletList([f"{_label(c)} (`{c}`): {CATALOG[c].description}" for c in st.mc_controllers])
+    )
+    data: dict[str, Any] = {"draws": st.mc_draws, "seed": st.mc_seed, "uncertainty": u}
+    split_by = {}
+    for (scenario, duration), table in zip(st.mc_scenarios, tables.values(), strict=True):
+        split = _split(table, st.mc_controllers, st.mc_draws)
+        split_by[scenario] = split
+        rows = []
+        for c in st.mc_controllers:
+            s = split[c]
+            statuses = {k: int(np.sum(s["status"] == k)) for k in np.unique(s["status"])}
+            rows.append(
+                [_label(c)]
+                + [_cell(s["values"][m], scale) for m, _, _, scale in METRICS]
+                + [", ".join(f"{k} {v}" for k, v in sorted(statuses.items()))]
+            )
+        section.blocks.append(
+            Table(
+                ["controller"] + [f"{label} [{unit}]" for _, label, unit, _ in METRICS] + ["runs"],
+                rows,
+                caption=f"{scenario} ({duration:g} s): median [5 %, 95 %] over the draws of "
+                "each run's metric (`simulate --json`'s keys: position and orientation error "
+                "norms, steady state = mean position error over the last 10 %, tension rate, "
+                "share of saturated periods); runs that did not end ok are left out of the "
+                "quantiles and counted in the last column.",
+                align="l" + "r" * (len(METRICS) + 1),
+            )
+        )
+        data[scenario] = {
+            c: {m: _band(split[c]["values"][m]) for m, *_ in METRICS} | {"ok": split[c]["ok"]}
+            for c in st.mc_controllers
+        }
+    fig = figures.cdf_figure(
+        {sc: {c: sp[c]["values"] for c in st.mc_controllers} for sc, sp in split_by.items()},
+        [("position_rms", "position error RMS [mm]", 1e3), ("orientation_rms",
+         "orientation error RMS [mrad]", 1e3)],
+        {c: _label(c) for c in st.mc_controllers},
+        f"{spec.name}: Monte Carlo, {st.mc_draws} draws per controller",
+    )  # fmt: skip
+    path = figures.save(fig, ctx.folder / "monte_carlo_cdf.png")
+    section.blocks.append(
+        Figure(
+            path.name,
+            "Empirical CDFs over the draws of the RMS position error and of the RMS orientation "
+            "error, one line per controller, per scenario (log scale; further left is better). "
+            "The oracle uses the exact model and geometry, which no real controller has.",
+        )
+    )
+    # the ablation and the fair comparison, paired over the draws
+    lead = "track-xy" if "track-xy" in split_by else next(iter(split_by))
+    sp = split_by[lead]
+    lines = []
+    for other in ("pid-ff", "rnac-const", "ctc", "rnac-frozen"):
+        if other in sp and "rnac" in sp:
+            lines.append(
+                _comparison(
+                    sp["rnac"]["values"]["position_rms"],
+                    sp[other]["values"]["position_rms"],
+                    other,
+                    f"position RMS on {lead}",
+                )
+            )
+    section.blocks.append(
+        Paragraph(
+            "Ablation and fair comparison, paired over the same draws: `rnac-const` is the "
+            "RNAC with one constant neuron (a pure integral action), `pid-ff` the RNAC's "
+            "linearisation as a PID with the nominal computed-torque feed-forward. What the "
+            "network learns beyond an integral action is the RNAC's margin over them."
+        )
+    )
+    section.blocks.append(BulletList(lines))
+    section.data = data | {"wall_seconds": wall, "workers": workers, "paired": lines}
+    fair = []
+    for c in FAIR + (ORACLE,):
+        if c in sp:
+            b = _band(sp[c]["values"]["position_rms"])
+            if b is not None:
+                tag = " (oracle)" if c == ORACLE else ""
+                fair.append(f"{c}{tag} {num(1e3 * b[1], 3)} [{num(1e3 * b[0], 3)}, "
+                            f"{num(1e3 * b[2], 3)}]")  # fmt: skip
+    pair = None
+    if "rnac" in sp and "pid-ff" in sp:
+        pair = _paired(sp["rnac"]["values"]["position_rms"], sp["pid-ff"]["values"]["position_rms"])
+    section.summary = (
+        f"{st.mc_draws} draws, equal gains; median [5-95 %] position RMS on {lead} [mm]: "
+        + ", ".join(fair)
+        + (
+            f"; RNAC better than pid-ff in {100 * pair[1]:.0f} % of the draws"
+            if pair is not None
+            else ""
+        )
+    )
+    errors = {
+        sc: [c for c, s in sp_.items() if np.any(s["status"] == "error")]
+        for sc, sp_ in split_by.items()
+    }
+    if any(errors.values()):
+        raise StageFailure(
+            "runs that failed with an error (not a valid no such as left-frame): "
+            + "; ".join(f"{sc}: {', '.join(cs)}" for sc, cs in errors.items() if cs)
+        )

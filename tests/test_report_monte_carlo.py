@@ -1,0 +1,122 @@
+"""The report's Monte Carlo stage: its numbers against the rows and against simulate()."""
+
+from __future__ import annotations
+
+import shutil
+
+import numpy as np
+import pytest
+
+from cdpr_sym import load_robot
+from cdpr_sym.report.document import Section
+from cdpr_sym.report.settings import ReportSettings
+from cdpr_sym.report.stages.base import StageContext
+from cdpr_sym.report.stages.monte_carlo import monte_carlo_stage, study_text
+
+pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="the C loop needs cc")
+
+
+def _rows(folder):
+    """The rows of the Parquet parts (pyarrow, not the sweep's reader)."""
+    import pyarrow.parquet as pq
+
+    parts = sorted(folder.glob("part-*.parquet"))
+    return [r for p in parts for r in pq.read_table(p).to_pylist()]
+
+
+DRAWS = 4
+CONTROLLERS = ("rnac", "pid-ff", "ctc")
+
+
+@pytest.fixture(scope="module")
+def stage(tmp_path_factory):
+    settings = ReportSettings(
+        quick=True,
+        mc_draws=DRAWS,
+        mc_controllers=CONTROLLERS,
+        mc_scenarios=(("step-z", 0.4),),
+        processes=2,
+    )
+    folder = tmp_path_factory.mktemp("mc")
+    ctx = StageContext(load_robot("ipanema1"), settings, folder)
+    section = Section("monte-carlo", "Monte Carlo")
+    monte_carlo_stage(ctx, section)
+    return ctx, section
+
+
+def test_bands_are_the_quantiles_of_the_rows(stage):
+    """The section's median and 5-95 % band of each metric are numpy's quantiles of the
+    Parquet rows (read back with pyarrow, independently of the stage's code)."""
+    ctx, section = stage
+    rows = _rows(ctx.folder / "monte_carlo" / "step-z")
+    assert len(rows) == DRAWS * len(CONTROLLERS)
+    assert {r["status"] for r in rows} == {"ok"}
+    for c in CONTROLLERS:
+        for metric in ("position_rms", "orientation_rms", "tension_rate_rms"):
+            values = np.array([r[metric] for r in rows if r["controller"] == c])
+            lo, med, hi = np.quantile(values, [0.05, 0.5, 0.95])
+            got = section.data["step-z"][c][metric]
+            np.testing.assert_allclose(got, (lo, med, hi), rtol=1e-12)
+    assert "equal gains" in section.summary and "pid-ff" in section.summary
+    assert (ctx.folder / "monte_carlo_cdf.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_a_row_is_simulate_on_the_same_draw(stage):
+    """Run 1 of the study (controller rnac, draw 1) equals simulate() on the draw that the
+    sweep's sampling gives (sizes and seed), without the parametric build: the Monte Carlo
+    runs what `cdpr-sym simulate` runs."""
+    import dataclasses
+
+    from cdpr_sym.control import RNACGains
+    from cdpr_sym.control.catalog import LawOptions
+    from cdpr_sym.robust import check_design
+    from cdpr_sym.sim import make_scenario, simulate
+    from cdpr_sym.sim.uncertainty import Uncertainty
+    from cdpr_sym.sweep.sampling import plan_run
+    from cdpr_sym.sweep.study import parse_study
+
+    ctx, _ = stage
+    st = ctx.settings
+    study = parse_study(study_text(st, "step-z", 0.4), "mc")
+    study = dataclasses.replace(study, robot=ctx.spec)
+    plan = plan_run(study, 1)
+    assert plan.values["controller"] == "rnac" and plan.sample == 1
+    v = plan.values
+    g = RNACGains()
+    P = check_design(g.k1, g.k2, g.kappa, g.rho2, g.Q).riccati.P
+    result = simulate(
+        ctx.spec,
+        "rnac",
+        make_scenario("step-z", ctx.spec),
+        P=P,
+        duration=0.4,
+        noise=st.mc_noise,
+        seed=plan.task_seed,
+        loop="c",
+        uncertainty=Uncertainty(
+            v["mass_error"], v["inertia_error"], v["com_error"], v["anchor_error"],
+            v["attachment_error"],
+        ),
+        law_options=LawOptions(velocity=st.mc_velocity),
+    )  # fmt: skip
+    row = next(r for r in _rows(ctx.folder / "monte_carlo" / "step-z") if r["run"] == 1)
+    metrics = result.summary()
+    for key in ("position_rms", "orientation_rms", "steady_state_error", "tension_rate_rms"):
+        assert row[key] == pytest.approx(metrics[key], rel=1e-9, abs=1e-15), key
+
+
+def test_paired_ratios_are_those_of_the_rows(stage):
+    """'RNAC against pid-ff': the median of the per-draw ratio and the share of draws where
+    the RNAC is lower, from the rows."""
+    ctx, section = stage
+    rows = _rows(ctx.folder / "monte_carlo" / "step-z")
+
+    def by_draw(c):
+        return {r["run"] % DRAWS: r["position_rms"] for r in rows if r["controller"] == c}
+
+    a, b = by_draw("rnac"), by_draw("pid-ff")
+    ratio = np.median([a[k] / b[k] for k in range(DRAWS)])
+    share = np.mean([a[k] < b[k] for k in range(DRAWS)])
+    line = next(x for x in section.data["paired"] if "against pid-ff" in x)
+    assert f"median ratio {ratio:.3f}" in line
+    assert f"better in {100 * share:.0f} % of the draws" in line
