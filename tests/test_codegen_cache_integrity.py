@@ -24,9 +24,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from cdpr_sym.ccache.cache import compile_cached
+from cdpr_sym.ccache.integrity import elf_problem, file_sha256, library_problem
 from cdpr_sym.codegen import build, compile_model, load
-from cdpr_sym.codegen.cache import compile_cached
-from cdpr_sym.codegen.integrity import elf_problem, file_sha256, library_problem
 from cdpr_sym.errors import InputError
 from cdpr_sym.robot import load_robot
 
@@ -115,7 +115,7 @@ def test_concurrent_builds_of_one_library(tmp_path: Path) -> None:
     """Four processes that need the same missing library: one compiles, the others wait on
     the lock and reuse it; all get an intact library with its hash, no temporary is left."""
     code = (
-        "import sys; from pathlib import Path; from cdpr_sym.codegen.cache import compile_cached;"
+        "import sys; from pathlib import Path; from cdpr_sym.ccache.cache import compile_cached;"
         f"lib, s = compile_cached({SMALL_C!r}, 'twice', 'test', Path(sys.argv[1]));"
         "print(s > 0)"
     )

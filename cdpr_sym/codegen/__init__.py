@@ -51,9 +51,10 @@ random-input rule for any new input name) then include it with no other change.
 
 from __future__ import annotations
 
+from cdpr_sym.ccache.cache import cache_root
+from cdpr_sym.ccache.compiler import CompilerError
+
 from .build import BuildResult, build, compile_model
-from .cache import cache_root
-from .compiler import CompilerError
 from .loader import CompiledFunction, CompiledModel, load
 from .registry import MODEL_FUNCTIONS, generated_functions
 

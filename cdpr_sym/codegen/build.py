@@ -19,18 +19,18 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from cdpr_sym.errors import InputError
-from cdpr_sym.robot import RobotSpec
-from cdpr_sym.symbolic.rbf import DEFAULT_INPUTS, DEFAULT_NEURONS
-
-from . import cache
-from .compiler import (
+from cdpr_sym.ccache.compiler import (
     DEFAULT_OPT,
     CompilerError,
     compile_library,
     find_compiler,
     optimisation_flag,
 )
+from cdpr_sym.errors import InputError
+from cdpr_sym.robot import RobotSpec
+from cdpr_sym.symbolic.rbf import DEFAULT_INPUTS, DEFAULT_NEURONS
+
+from . import cache
 from .csource import write_sources
 from .loader import CompiledModel, load
 from .manifest import MANIFEST, make_manifest, manifest_bytes, manifest_hash

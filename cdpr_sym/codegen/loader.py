@@ -2,7 +2,7 @@
 
 Before the library is opened it must be an intact ELF file (a truncated or overwritten library
 would crash the process with SIGBUS when mapped) with, in a compile-cache entry, the SHA-256
-recorded in library.sha256 (:mod:`cdpr_sym.codegen.integrity`); a damaged one is an
+recorded in library.sha256 (:mod:`cdpr_sym.ccache.integrity`); a damaged one is an
 :class:`~cdpr_sym.errors.InputError`. It is opened with ctypes and checked against manifest.json
 before use: the robot digest
 and CasADi version compiled into it, and for every function its symbols, number, names and
@@ -16,9 +16,6 @@ be used inside CasADi expressions.
 from __future__ import annotations
 
 import ctypes
-import os
-import shutil
-import tempfile
 import threading
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -28,21 +25,15 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from cdpr_sym.ccache.integrity import library_problem, recorded_sha256
 from cdpr_sym.errors import CdprError, InputError
 from cdpr_sym.robot import RobotSpec
 
 from .cache import LIBRARY_HASH
-from .integrity import library_problem, recorded_sha256
+from .libopen import open_library
 from .manifest import read_manifest
 
 _c_int_p = ctypes.POINTER(ctypes.c_longlong)
-
-# Libraries opened in this process: resolved path -> (file identity, path actually opened).
-# dlopen returns the already-loaded library for a path it has seen, so a library regenerated in
-# place (codegen --force) is opened from a private copy instead.
-_OPENED: dict[str, tuple[tuple[int, int, int, int], str]] = {}
-_OPENED_LOCK = threading.Lock()
-_COPIES: list[str] = []
 
 
 class EvaluationError(CdprError):
@@ -67,34 +58,6 @@ class Port:
     def shape(self) -> tuple[int, ...]:
         """Shape of one value as a numpy array: (rows,) for a column vector, else (rows, cols)."""
         return (self.rows,) if self.cols == 1 else (self.rows, self.cols)
-
-
-def _identity(path: Path) -> tuple[int, int, int, int]:
-    st = path.stat()
-    return (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns)
-
-
-def _open_library(path: Path) -> tuple[ctypes.CDLL, str]:
-    """Open a shared library with ctypes, from a private copy if this path was opened before
-    with a different file (dlopen would return the stale one)."""
-    key = str(path.resolve())
-    ident = _identity(path)
-    with _OPENED_LOCK:
-        known = _OPENED.get(key)
-        if known is not None and known[0] == ident:
-            opened = known[1]
-        elif known is None:
-            opened = key
-        else:
-            folder = tempfile.mkdtemp(prefix="cdpr-sym-lib-")
-            opened = os.path.join(folder, path.name)
-            shutil.copy2(path, opened)
-            _COPIES.append(folder)
-        _OPENED[key] = (ident, opened)
-    try:
-        return ctypes.CDLL(opened), opened
-    except OSError as exc:
-        raise InputError(f"{path}: cannot load the library: {exc}") from None
 
 
 def _string(lib: ctypes.CDLL, symbol: str, index: int | None = None) -> str | None:
@@ -378,7 +341,7 @@ class CompiledModel:
                 f"{self.library_path}: the library is damaged ({problem}); rebuild it "
                 "(cdpr-sym codegen --force)"
             )
-        lib, opened = _open_library(self.library_path)
+        lib, opened = open_library(self.library_path)
         self._check_build(lib)
         self.digest = str(manifest["robot"]["digest"])
         self.functions: dict[str, CompiledFunction] = {}

@@ -214,8 +214,8 @@ def generate_source(spec: RobotSpec, model: Any = None) -> str:
 
 def compile_shared(source: str, name: str, folder: Path | None = None) -> Path:
     """Compile the solver's C source into ``lib<name>_tension.so``, cached by the source's hash
-    in the codegen cache (``tension/``; :func:`cdpr_sym.codegen.cache.compile_cached`)."""
-    from cdpr_sym.codegen.cache import compile_cached
+    in the compile cache (``tension/``; :func:`cdpr_sym.ccache.cache.compile_cached`)."""
+    from cdpr_sym.ccache.cache import compile_cached
 
     library, _ = compile_cached(source, f"{name}_tension", "tension", folder)
     return library
@@ -240,7 +240,7 @@ class CTension:
     model : CdprModel, optional
         Its model (built when not given).
     folder : pathlib.Path, optional
-        Build folder (default: the codegen cache, ``tension/``).
+        Build folder (default: the compile cache, ``tension/``).
     """
 
     def __init__(self, spec: RobotSpec, model: Any = None, folder: Path | None = None) -> None:
