@@ -94,7 +94,7 @@ def test_large_EA_recovers_the_ideal_cable() -> None:
 def cogiro():
     spec = load_robot("cogiro")
     q = spec.home + np.array([0.3, -0.2, 0.1, 0.05, -0.03, 0.1])
-    f = TensionSolver(spec).solve(q).tensions[0]
+    f = TensionSolver(spec).solve(q).tensions
     return CatenaryCables(spec, EA=2e5, mass_per_length=0.5), q, f
 
 

@@ -173,7 +173,7 @@ def test_cli_stiffness_json(capsys) -> None:
     spec = load_robot("ipanema1")
     from cdpr_sym.tension.solver import TensionSolver
 
-    f = TensionSolver(spec).solve(spec.home).tensions[0]
+    f = TensionSolver(spec).solve(spec.home).tensions
     assert np.allclose(doc["tensions"], f, rtol=1e-12)
     ref = stiffness_by_differences(spec, spec.home, f, np.full(8, 1e5))
     assert np.max(np.abs(np.array(doc["K"]) - ref)) <= 1e-6 * np.abs(ref).max()
@@ -244,7 +244,7 @@ def test_cli_stiffness_map(capsys, tmp_path) -> None:
 
     for row in rows:
         q = np.array([row["x"], row["y"], row["z"], 0, 0, 0])
-        f = TensionSolver(spec).solve(q).tensions[0]
+        f = TensionSolver(spec).solve(q).tensions
         taut = f > 0  # a cable at zero tension is counted slack (differences would halve it)
         sub = spec.replace(anchors=spec.anchors[taut], attachments=spec.attachments[taut])
         k_fd = stiffness_by_differences(sub, q, f[taut], np.full(int(taut.sum()), 1e5))

@@ -88,10 +88,10 @@ def test_tension_rows_equal_the_solver_and_statuses():
         q = spec.home.copy()
         q[2] = plan.values["z"]
         res = TensionSolver(spec).solve(q)
-        np.testing.assert_allclose(row["w_c"], res.wrench[0], rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(row["w_c"], res.wrench, rtol=1e-12, atol=1e-12)
         if res.status_name(0) == "optimal":
             assert row["status"] == "ok" and row["message"] == ""
-            np.testing.assert_allclose(row["tensions"], res.tensions[0], rtol=1e-12)
+            np.testing.assert_allclose(row["tensions"], res.tensions, rtol=1e-12)
             assert row["residual"] < 1e-9 * 720
         else:
             assert row["status"] == "no" and row["message"] == res.reason(0)

@@ -59,8 +59,8 @@ def test_symmetric_centre_gravity_by_hand() -> None:
     for method in ("fast", "c") if shutil.which("cc") else ("fast",):
         res = TensionSolver(spec, method=method).solve(spec.home)
         expected = np.array([360 + d] * 4 + [360 - d] * 4)
-        np.testing.assert_allclose(res.tensions[0], expected, rtol=1e-12)
-        assert res.residual[0] < 1e-10
+        np.testing.assert_allclose(res.tensions, expected, rtol=1e-12)
+        assert res.residual < 1e-10
 
 
 def test_min_norm_with_a_single_active_set_by_hand() -> None:
@@ -182,13 +182,13 @@ def test_direct_clarabel_matches_cvxpy() -> None:
 def test_infeasible_reason_names_cables_from_one() -> None:
     spec = load_robot("caroca")
     res = TensionSolver(spec).solve(spec.home, w_ext=[0, 0, 3000.0, 0, 0, 0])
-    assert res.status[0] == INFEASIBLE
-    assert np.isnan(res.tensions[0]).all() and np.isnan(res.residual[0])
+    assert res.status == INFEASIBLE
+    assert np.isnan(res.tensions).all() and np.isnan(res.residual)
     text = res.reason(0)
     assert "outside the wrench set" in text
     assert "fmin of cable" in text
     # the conflicting limits are a certificate: the cables named cannot be 0-based indices
-    assert np.any(res.active[0] != 0)
+    assert np.any(res.active != 0)
 
 
 def test_farkas_certificate_of_an_infeasible_pose() -> None:
@@ -229,7 +229,7 @@ def test_singular_poses() -> None:
 def test_optimal_reason_lists_binding_limits() -> None:
     spec = load_robot("ipanema1")
     res = TensionSolver(spec, objective="min-norm").solve(spec.home)
-    assert res.status[0] == OPTIMAL
+    assert res.status == OPTIMAL
     assert res.reason(0).startswith("optimal; binding limits: fmin of cables 5, 6, 7, 8")
 
 
@@ -338,3 +338,28 @@ def test_c_solver_singular_and_method_c(tmp_path, monkeypatch) -> None:  # noqa:
     assert res.method == "c"
     with pytest.raises(InputError, match="midpoint and min-norm"):
         TensionSolver(spec, method="c", objective="weighted").solve(spec.home)
+
+
+@pytest.mark.parametrize("method", ["fast", "reference", "clarabel", "c"])
+def test_one_pose_gives_single_pose_shapes(method: str) -> None:
+    """solve(q) with q of shape (6,) drops the N axis (issue 12); the values are the batch's
+    row for the same pose, exactly; the reason and name methods take row 0 or no index."""
+    if method == "c" and shutil.which("cc") is None:
+        pytest.skip("no C compiler")
+    spec = load_robot("ipanema1")
+    solver = TensionSolver(spec, method=method)
+    qd, qdd = np.full(6, 0.1), np.full(6, -0.2)
+    one = solver.solve(spec.home, qd, qdd)
+    batch = solver.solve(spec.home[None], qd, qdd)
+    assert one.tensions.shape == (8,) and one.active.shape == (8,) and one.wrench.shape == (6,)
+    assert np.ndim(one.status) == 0 and np.ndim(one.residual) == 0 and len(one) == 1
+    assert batch.tensions.shape == (1, 8) and batch.status.shape == (1,)
+    np.testing.assert_array_equal(one.tensions, batch.tensions[0])
+    assert one.residual == batch.residual[0] and bool(one.optimal)
+    assert one.status_name() == one.status_name(0) == "optimal"
+    assert one.reason() == batch.reason(0)
+    with pytest.raises(IndexError):
+        one.status_name(1)
+    far = solver.solve([9.0, 0, 1, 0, 0, 0])  # far outside: infeasible, reason names cables
+    assert far.status_name() == "infeasible" and np.isnan(far.tensions).all()
+    assert far.reason() == solver.solve([[9.0, 0, 1, 0, 0, 0]]).reason(0)

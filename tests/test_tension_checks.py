@@ -100,9 +100,9 @@ def test_scale_limit_is_where_double_precision_ends(tmp_path: Path) -> None:
     res = TensionSolver(ok).solve(ok.home)
     assert res.status_name(0) == "optimal"
     w_mat = wrench_matrices(ok, ok.home)[0]
-    f = res.tensions[0]
+    f = res.tensions
     assert np.all(f >= ok.fmin) and np.all(f <= ok.fmax)
-    assert np.linalg.norm(w_mat @ f - res.wrench[0]) <= RES_RTOL * weight
+    assert np.linalg.norm(w_mat @ f - res.wrench) <= RES_RTOL * weight
     bad = robot_file(tmp_path, "ipanema1", fmax=repr(1.1 * problem.SCALE_LIMIT * weight))
     with pytest.raises(InputError, match="limits.fmax"):
         TensionSolver(load_robot(bad))
@@ -323,7 +323,7 @@ def test_non_finite_wrench_is_named(capsys: pytest.CaptureFixture) -> None:
     # rates of 1e200 rad/s overflow C q' to inf: the library names the wrench as not finite
     solver = TensionSolver("ipanema1")
     res = solver.solve(solver.spec.home, [0, 0, 0, 1e200, 1e200, 0], np.zeros(6))
-    assert res.status[0] != OPTIMAL
+    assert res.status != OPTIMAL
     reason = res.reason(0)
     assert "w_c" in reason and "not finite" in reason and "rank" not in reason
     # the command line refuses such rates before computing (exit 2, the argument named)

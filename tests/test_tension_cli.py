@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -53,7 +54,7 @@ def test_json_contract_at_home(capsys: pytest.CaptureFixture) -> None:
     assert list(doc) == KEYS
     assert doc["robot"] == "ipanema1" and doc["q"] == [0, 0, 1, 0, 0, 0]
     assert doc["status"] == "ok" and doc["feasible"] and doc["objective"] == "midpoint"
-    assert doc["method"] == "fast"
+    assert doc["method"] == ("c" if shutil.which("cc") else "fast")  # auto
     np.testing.assert_allclose(doc["w_c"], [0, 0, 25 * 9.81, 0, 0, 0], atol=1e-12)
     assert doc["w_ext"] == [0.0] * 6 and doc["capacity_margin"] > 0
     d = 25 * 9.81 * math.sqrt(1.94**2 + 1.44**2 + 1) / 8
@@ -74,9 +75,9 @@ def test_matches_the_python_api_with_rates_and_wrench(capsys: pytest.CaptureFixt
         assert status == 0, err
         doc = json.loads(out)
         res = TensionSolver("ipanema1", objective="min-norm").solve(q, qd, qdd, wrench)
-        np.testing.assert_allclose(doc["w_c"], res.wrench[0], rtol=1e-13)
+        np.testing.assert_allclose(doc["w_c"], res.wrench, rtol=1e-13)
         assert doc["w_ext"] == wrench
-        np.testing.assert_allclose(doc["tensions"], res.tensions[0], atol=720e-6)
+        np.testing.assert_allclose(doc["tensions"], res.tensions, atol=720e-6)
         assert doc["method"] == method and doc["objective"] == "min-norm"
 
 
@@ -114,7 +115,7 @@ def test_text_output(capsys: pytest.CaptureFixture) -> None:
     [
         ["tension", "ipanema1", "--q", "0", "0", "1"],
         ["tension", "ipanema1", "--q", "0", "0", "nan", "0", "0", "0"],
-        ["tension", "ipanema1", "--objective", "weighted"],
+        ["tension", "ipanema1", "--objective", "lexicographic"],
         ["tension", "ipanema1", "--method", "simplex"],
     ],
 )
@@ -187,7 +188,7 @@ def test_trajectory_with_derivative_columns(capsys: pytest.CaptureFixture, tmp_p
     header, rows = read_out(dst)
     assert header == ["t", "status"] + [f"f{i}" for i in range(1, 9)] + ["residual"]
     assert len(rows) == 201
-    expected = TensionSolver("ipanema1").solve(q, qd, qdd)
+    expected = TensionSolver("ipanema1", method="auto").solve(q, qd, qdd)  # the CLI's default
     got = np.array([[float(v) for v in r[2:10]] for r in rows])
     np.testing.assert_array_equal(got, expected.tensions)  # round-trip repr: exact
     assert all(r[1] == "optimal" for r in rows)
@@ -292,7 +293,7 @@ def test_python_api_on_arrays_matches_cli(capsys: pytest.CaptureFixture, tmp_pat
     src, dst = tmp_path / "in.csv", tmp_path / "out.csv"
     write_traj(src, t, q)
     assert run(capsys, "tension", "ipanema1", "--trajectory", str(src), "--out", str(dst))[0] == 0
-    api = solve_trajectory(TensionSolver("ipanema1"), t, q, chunk=7)
+    api = solve_trajectory(TensionSolver("ipanema1", method="auto"), t, q, chunk=7)
     _, rows = read_out(dst)
     got = np.array([[float(v) for v in r[2:]] for r in rows])
     np.testing.assert_array_equal(got[:, :8], api.result.tensions)

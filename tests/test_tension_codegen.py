@@ -74,7 +74,7 @@ def test_symbolic_singular_and_limits() -> None:
     assert float(status) == 2 and float(residual) == 0
     f, status, _, _ = fun(spec.home, zero, zero, zero)
     assert float(status) == 0
-    expected_f = TensionSolver(spec).solve(spec.home).tensions[0]
+    expected_f = TensionSolver(spec).solve(spec.home).tensions
     np.testing.assert_allclose(np.array(f).ravel(), expected_f, rtol=1e-12)
     # too few steps: reported as -1, never as a wrong answer
     q, qd, qdd, w_ext = states(spec, 200, seed=1)

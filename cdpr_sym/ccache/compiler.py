@@ -28,6 +28,7 @@ __all__ = [
     "Compiler",
     "CompilerError",
     "compile_library",
+    "compiler_available",
     "find_compiler",
     "optimisation_flag",
 ]
@@ -135,6 +136,17 @@ def find_compiler(cc: str | None = None, opt: str = DEFAULT_OPT) -> Compiler:
             "at it, or use --no-compile"
         )
     return Compiler(command, path, _version(command), (flag, *BASE_FLAGS))
+
+
+def compiler_available(cc: str | None = None) -> bool:
+    """Whether the C compiler (``cc`` argument, else ``$CC``, else ``cc``) is on the PATH; a
+    cheap test (the compiler is not run) for choosing a default."""
+    text = cc if cc is not None else os.environ.get("CC") or "cc"
+    try:
+        command = shlex.split(text)
+    except ValueError:
+        return False
+    return bool(command) and shutil.which(command[0]) is not None
 
 
 def _version(command: tuple[str, ...]) -> str:

@@ -73,8 +73,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     src.add_argument(
         "--trajectory",
-        metavar="CSV",
-        help="a user trajectory: header t,x,y,z,theta,phi,psi [+ xd..psid, xdd..psidd]",
+        metavar="IN.csv",
+        help="a user trajectory, .csv or .parquet (by the extension): columns "
+        "t,x,y,z,theta,phi,psi [+ xd..psid, xdd..psidd]",
     )
     p.add_argument(
         "--duration", type=positive_float, help="simulated seconds (default: 20 s per scenario)"
@@ -181,9 +182,9 @@ def run(args: argparse.Namespace) -> int:
         centre_span=args.centre_span,
     )
     if args.trajectory:
-        from cdpr_sym.tension.trajectory import derivatives, read_csv
+        from cdpr_sym.tension.trajectory import derivatives, read_trajectory
 
-        traj = read_csv(args.trajectory)
+        traj = read_trajectory(args.trajectory)
         try:
             qd, qdd = (
                 (traj.qd, traj.qdd)

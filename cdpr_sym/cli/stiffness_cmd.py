@@ -104,9 +104,9 @@ def _run_pose(args: argparse.Namespace, spec) -> int:  # noqa: ANN001
         from cdpr_sym.tension.solver import TensionSolver
 
         res = TensionSolver(spec).solve(q)
-        if res.status_name(0) != "optimal":
-            return _no(args, spec, f"no tensions at this pose: {res.reason(0)}")
-        f = res.tensions[0]
+        if res.status_name() != "optimal":
+            return _no(args, spec, f"no tensions at this pose: {res.reason()}")
+        f = res.tensions  # one pose: (m,)
     try:
         out = stiff.at(q, f)
     except NoSolution as exc:

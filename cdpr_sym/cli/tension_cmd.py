@@ -14,8 +14,17 @@ from cdpr_sym.cli.common import (
 )
 from cdpr_sym.errors import InputError
 
-OBJECTIVE_CHOICES = ("midpoint", "min-norm")
-METHOD_CHOICES = ("fast", "reference")
+#: The names of the Python API (:class:`cdpr_sym.tension.TensionSolver`); tested equal to
+#: cdpr_sym.tension.OBJECTIVES and METHODS + auto.
+OBJECTIVE_CHOICES = ("midpoint", "min-norm", "weighted")
+METHOD_CHOICES = ("auto", "fast", "c", "reference", "clarabel")
+METHOD_HELP = (
+    "auto (default): c where a C compiler exists and the objective is not weighted, else fast; "
+    "fast: the dual active-set solver in numpy; c: the same solver in generated C with W and "
+    "w_c from generated C (compiled once, cached; midpoint and min-norm); reference: cvxpy + "
+    "Clarabel; clarabel: Clarabel called directly. Every optimal answer passes the same "
+    "acceptance test (bounds within 1e-7 fscale, |W f - w_c| <= 1e-6 max(|w_c|, m g))"
+)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -27,9 +36,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "Tensions f with W(q) f = w_c, fmin <= f <= fmax, where "
             "w_c = H^-T (M q'' + C q' + G) - w_ext (paper eqs 11-15), minimising the "
             "objective. One state (--q, default the robot's home pose) or every sample of "
-            "--trajectory IN.csv (header t,x,y,z,theta,phi,psi and optionally xd..psid, "
-            "xdd..psidd; missing derivatives by second-order finite differences) written to "
-            "--out OUT.csv (t,status,f1..fm,residual)."
+            "--trajectory IN.csv or IN.parquet (columns t,x,y,z,theta,phi,psi and optionally "
+            "xd..psid, xdd..psidd; missing derivatives by second-order finite differences) "
+            "written to --out OUT.csv or OUT.parquet (t,status,f1..fm,residual; by the "
+            "extension)."
         ),
         epilog="Exit status: 0 optimal, 2 bad input, 3 infeasible or singular (reason on stderr).",
     )
@@ -46,18 +56,41 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="external wrench w_ext on the platform (force [N], moment about c [N m], base "
         "frame; default zero)",
     )
-    parser.add_argument("--trajectory", metavar="IN.csv", help="trajectory CSV to solve along")
-    parser.add_argument("--out", metavar="OUT.csv", help="output CSV (with --trajectory)")
+    parser.add_argument(
+        "--trajectory",
+        metavar="IN.csv",
+        help="trajectory to solve along: .csv, or .parquet (one numeric column each)",
+    )
+    parser.add_argument(
+        "--out",
+        metavar="OUT.csv",
+        help="output of --trajectory: .parquet writes Parquet, any other name CSV",
+    )
     add_force_argument(parser)
     parser.add_argument(
-        "--objective", choices=OBJECTIVE_CHOICES, default="midpoint", help="default: midpoint"
+        "--objective",
+        choices=OBJECTIVE_CHOICES,
+        default="midpoint",
+        help="midpoint (default): sum (f_i - (fmin_i + fmax_i)/2)^2; min-norm: sum f_i^2; "
+        "weighted: sum w_i (f_i - r_i)^2 with --weights and --reference",
     )
     parser.add_argument(
-        "--method",
-        choices=METHOD_CHOICES,
-        default="fast",
-        help="fast: dual active-set solver (default); reference: cvxpy + Clarabel",
+        "--weights",
+        nargs="+",
+        type=_finite,
+        metavar="W",
+        default=None,
+        help="with --objective weighted: w_i > 0, one per cable (default all 1)",
     )
+    parser.add_argument(
+        "--reference",
+        nargs="+",
+        type=_finite,
+        metavar="F",
+        default=None,
+        help="with --objective weighted: r_i [N], one per cable (default the midpoint)",
+    )
+    parser.add_argument("--method", choices=METHOD_CHOICES, default="auto", help=METHOD_HELP)
     add_json_argument(parser)
     parser.set_defaults(func=run)
 
@@ -76,11 +109,32 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _solver(args: argparse.Namespace):  # noqa: ANN202
+    import numpy as np
+
     from cdpr_sym.robot import load_robot
     from cdpr_sym.tension.solver import TensionSolver
 
     spec = load_robot(args.robot)
-    return TensionSolver(spec, objective=args.objective, method=args.method)
+    weights, reference = args.weights, args.reference
+    if args.objective != "weighted" and (weights is not None or reference is not None):
+        flag = "--weights" if weights is not None else "--reference"
+        raise InputError(f"{flag} needs --objective weighted")
+    if args.method == "c" and args.objective == "weighted":
+        raise InputError("--method c offers the midpoint and min-norm objectives only")
+    try:
+        return TensionSolver(
+            spec,
+            objective=args.objective,
+            method=args.method,
+            weights=None if weights is None else np.array(weights),
+            reference=None if reference is None else np.array(reference),
+        )
+    except InputError as exc:
+        text = str(exc)
+        for name in ("weights", "reference"):
+            if text.startswith(f"{name}:"):
+                raise InputError(f"--{text}") from None
+        raise
 
 
 def _run_pose(args: argparse.Namespace) -> int:
@@ -96,7 +150,7 @@ def _run_pose(args: argparse.Namespace) -> int:
     qdd = np.array(args.qdd if args.qdd is not None else np.zeros(6)) if dynamic else None
     w_ext = None if args.wrench is None else np.array(args.wrench, dtype=float)
     res = solver.solve(q, qd, qdd, w_ext)
-    status = res.status_name(0)
+    status = res.status_name()
     optimal = status == "optimal"
     margin = _capacity(solver, q, qd, qdd, w_ext)
     if args.json:
@@ -107,37 +161,37 @@ def _run_pose(args: argparse.Namespace) -> int:
                 "feasible": optimal,
                 "q": q,
                 "w_ext": np.zeros(6) if w_ext is None else w_ext,
-                "w_c": res.wrench[0],
-                "tensions": res.tensions[0] if optimal else None,
-                "residual": res.residual[0] if optimal else None,
+                "w_c": res.wrench,
+                "tensions": res.tensions if optimal else None,
+                "residual": res.residual if optimal else None,
                 "capacity_margin": margin.value[0] if margin is not None else None,
                 "capacity_norm": margin.describe() if margin is not None else None,
                 "objective": res.objective,
                 "method": res.method,
-                "message": None if optimal else res.reason(0),
+                "message": None if optimal else res.reason(),
             }
         )
     else:
         lines = [
             f"robot {spec.name}, objective {res.objective}, method {res.method}",
             format_matrix("q", q),
-            format_matrix("w_c (the wrench the cables supply)", res.wrench[0]),
+            format_matrix("w_c (the wrench the cables supply)", res.wrench),
             f"status: {status}",
         ]
         if optimal:
             lines.append("cable  tension [N]      fmin [N]      fmax [N]  binding")
-            for i, fi in enumerate(res.tensions[0]):
-                act = int(res.active[0, i])
+            for i, fi in enumerate(res.tensions):
+                act = int(res.active[i])
                 mark = "fmin" if act < 0 else ("fmax" if act > 0 else "")
                 lines.append(
                     f"{i + 1:5d}  {fi:12.6g}  {spec.fmin[i]:12.6g}  {spec.fmax[i]:12.6g}  {mark}"
                 )
-            lines.append(f"residual |W f - w_c| = {res.residual[0]:.3g}")
+            lines.append(f"residual |W f - w_c| = {res.residual:.3g}")
         if margin is not None:
             lines.append(f"capacity margin: {margin.value[0]:.6g} N ({margin.describe()})")
         print("\n".join(lines))
     if not optimal:
-        print(f"cdpr-sym tension: {res.reason(0)}", file=sys.stderr)
+        print(f"cdpr-sym tension: {res.reason()}", file=sys.stderr)
         return 3
     return 0
 
@@ -165,12 +219,13 @@ def _run_trajectory(args: argparse.Namespace) -> int:
     from cdpr_sym.atomic import check_output
     from cdpr_sym.cli.common import ProgressBar, print_json
     from cdpr_sym.memory import check_memory
-    from cdpr_sym.tension.trajectory import read_csv, solve_trajectory, write_csv
+    from cdpr_sym.tension.trajectory import read_trajectory, solve_trajectory, write_tensions
+    from cdpr_sym.tension.trajfile import is_parquet
 
     if args.trajectory is None:
-        raise InputError("--out needs --trajectory IN.csv")
+        raise InputError("--out needs --trajectory IN.csv (or IN.parquet)")
     if args.out is None:
-        raise InputError("--trajectory needs --out OUT.csv")
+        raise InputError("--trajectory needs --out OUT.csv (or OUT.parquet)")
     for flag in ("q", "qd", "qdd"):
         if getattr(args, flag) is not None:
             raise InputError(f"--{flag} cannot be combined with --trajectory")
@@ -180,7 +235,7 @@ def _run_trajectory(args: argparse.Namespace) -> int:
     if dst.exists() and (dst.resolve() == src.resolve() or dst.samefile(src)):
         raise InputError(f"--out: {dst} is the input file; refusing to overwrite it")
     check_output(dst, args.force, "--out")
-    traj = read_csv(src)
+    traj = read_trajectory(src)
     solver = _solver(args)
     m = solver.spec.num_cables
     check_memory(
@@ -192,15 +247,16 @@ def _run_trajectory(args: argparse.Namespace) -> int:
         out = solve_trajectory(solver, traj.t, traj.q, traj.qd, traj.qdd, w_ext, progress=bar)
     except InputError as exc:  # derivatives from the samples: name the file
         raise InputError(f"{src}: {exc}") from None
-    write_csv(dst, out.t, out.result)
+    write_tensions(dst, out.t, out.result)
     res = out.result
     summary = out.summary()
     print(f"cdpr-sym tension: {summary}; wrote {dst}", file=sys.stderr)
     bad = np.flatnonzero(res.status != 0)
+    unit = "row" if is_parquet(src) else "line"
     if bad.size:
         k = int(bad[0])
         print(
-            f"cdpr-sym tension: at t = {out.t[k]:g} s (line {int(traj.lines[k])} of {src}): "
+            f"cdpr-sym tension: at t = {out.t[k]:g} s ({unit} {int(traj.lines[k])} of {src}): "
             f"{res.reason(k)}",
             file=sys.stderr,
         )

@@ -201,13 +201,13 @@ def _tension(spec: RobotSpec, opts: dict, values: dict) -> Outcome:
     qdd = np.array(opts["qdd"] if opts["qdd"] is not None else np.zeros(6)) if dynamic else None
     w_ext = None if opts["wrench"] is None else np.array(opts["wrench"], dtype=float)
     res = solver.solve(q, qd, qdd, w_ext)
-    optimal = res.status_name(0) == "optimal"
-    metrics = {
-        "w_c": res.wrench[0],
-        "tensions": res.tensions[0] if optimal else None,
-        "residual": res.residual[0] if optimal else None,
+    optimal = res.status_name() == "optimal"
+    metrics = {  # one pose: (6,), (m,) and a 0-d residual
+        "w_c": res.wrench,
+        "tensions": res.tensions if optimal else None,
+        "residual": float(res.residual) if optimal else None,
     }
-    return ("ok", "", metrics) if optimal else ("no", res.reason(0), metrics)
+    return ("ok", "", metrics) if optimal else ("no", res.reason(), metrics)
 
 
 # -- workspace --------------------------------------------------------------------------------

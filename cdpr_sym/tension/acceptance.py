@@ -137,9 +137,14 @@ def check_solution(
     n, _, m = w_mat.shape
     f = np.asarray(f, dtype=float).reshape(n, m)
     wrench = np.asarray(wrench, dtype=float).reshape(n, 6)
-    lo = np.broadcast_to(np.asarray(lo, dtype=float), (n, m))
-    hi = np.broadcast_to(np.asarray(hi, dtype=float), (n, m))
-    fscale = row_scale(lo, hi)
+    lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+    fscale = None
+    if lo.ndim == 1 and hi.ndim == 1:  # the same limits for every row: one scale
+        fscale = np.full(n, force_scale(lo, hi))
+    lo = np.broadcast_to(lo, (n, m))
+    hi = np.broadcast_to(hi, (n, m))
+    if fscale is None:
+        fscale = row_scale(lo, hi)
     why = np.full(n, "", dtype=object)
     finite = np.all(np.isfinite(f), axis=1)
     with np.errstate(invalid="ignore"):

@@ -127,7 +127,10 @@ def make_objective(
 
 @dataclasses.dataclass
 class TensionResult:
-    """Tensions for a batch of N poses, as returned by every solver.
+    """Tensions for a batch of N poses, as returned by every solver; or for one pose (what
+    :meth:`TensionSolver.solve <cdpr_sym.tension.solver.TensionSolver.solve>` returns for a q
+    of shape (6,)), where every array loses its leading N axis: status and residual are 0-d,
+    tensions and active (m,), wrench (6,) (:meth:`one`).
 
     Attributes
     ----------
@@ -163,7 +166,36 @@ class TensionResult:
     singular_reason: np.ndarray | None = None
 
     def __len__(self) -> int:
-        return int(self.status.shape[0])
+        return int(self.status.shape[0]) if self.status.ndim else 1
+
+    @property
+    def single(self) -> bool:
+        """Whether this is the result of one pose (arrays without the N axis)."""
+        return self.status.ndim == 0
+
+    def one(self) -> TensionResult:
+        """The result of a batch of one pose as a single-pose result (see the class)."""
+        if self.single:
+            return self
+        if len(self) != 1:
+            raise ValueError(f"one(): the result holds {len(self)} poses, not 1")
+        reasons = None if self.singular_reason is None else self.singular_reason[0]
+        return dataclasses.replace(
+            self,
+            status=self.status[0],
+            tensions=self.tensions[0],
+            residual=self.residual[0],
+            wrench=self.wrench[0],
+            active=self.active[0],
+            singular_reason=None if reasons is None else np.array(reasons, dtype=object),
+        )
+
+    def _at(self, values: np.ndarray, i: int) -> Any:
+        if not self.single:
+            return values[i]
+        if i not in (0, -1):
+            raise IndexError(f"row {i} of a single-pose result")
+        return values
 
     @property
     def optimal(self) -> np.ndarray:
@@ -172,21 +204,23 @@ class TensionResult:
 
     def status_name(self, i: int = 0) -> str:
         """``optimal``, ``infeasible``, ``singular`` or ``not-converged`` for row i."""
-        return status_name(int(self.status[i]))
+        return status_name(int(self._at(self.status, i)))
 
     def reason(self, i: int = 0) -> str:
         """A one-line human explanation of row i (cables numbered from 1)."""
-        status = int(self.status[i])
-        act = self.active[i]
+        status = int(self._at(self.status, i))
+        act = self._at(self.active, i)
+        wrench = self._at(self.wrench, i)
         if status not in (OPTIMAL, INFEASIBLE, SINGULAR, NOT_CONVERGED):
             status = NOT_CONVERGED
         if status in (SINGULAR, NOT_CONVERGED):
-            if self.singular_reason is not None and self.singular_reason[i]:
-                return str(self.singular_reason[i])
+            given = None if self.singular_reason is None else self._at(self.singular_reason, i)
+            if given:
+                return str(given)
             if status == NOT_CONVERGED:
                 return "not converged: the solver stopped without an answer that passes its checks"
-            if not np.all(np.isfinite(self.wrench[i])):
-                shown = ", ".join(f"{v:.6g}" for v in self.wrench[i])
+            if not np.all(np.isfinite(wrench)):
+                shown = ", ".join(f"{v:.6g}" for v in wrench)
                 return (
                     f"the required wrench w_c = [{shown}] is not finite "
                     "(H^-T (M q'' + C q' + G) - w_ext overflows double precision)"

@@ -10,7 +10,12 @@ Methods (``method=``):
     Clarabel called directly, one pose at a time.
 ``c``
     The generated C solver ``<name>_tension`` (:mod:`cdpr_sym.tension.csolver`), compiled with
-    the system C compiler on first use.
+    the system C compiler on first use (cached); W and w_c from generated C too. Midpoint and
+    min-norm objectives.
+``auto``
+    ``c`` where a C compiler is on the PATH (and the objective is not ``weighted``), else
+    ``fast``; also ``fast`` when the C solver cannot be compiled. :attr:`TensionSolver.method`
+    and every result's ``method`` name the method used.
 
 Every method returns a :class:`~cdpr_sym.tension.problem.TensionResult` whose residual
 |W f - w_c| is computed here, the same way for all of them, and every answer it calls optimal
@@ -51,6 +56,8 @@ from cdpr_sym.tension.problem import (
 )
 
 METHODS = ("fast", "reference", "clarabel", "c")
+#: Objectives the C solver offers.
+C_OBJECTIVES = ("midpoint", "min-norm")
 
 #: A tension within BIND_RTOL * fmax of a limit is reported as binding (reference methods).
 BIND_RTOL = 1e-6
@@ -66,7 +73,8 @@ class TensionSolver:
     objective : str
         ``midpoint`` (default), ``min-norm`` or ``weighted``.
     method : str
-        ``fast`` (default), ``reference``, ``clarabel`` or ``c``.
+        ``fast`` (default), ``reference``, ``clarabel``, ``c`` or ``auto`` (``c`` where a C
+        compiler exists, else ``fast``).
     weights, reference : numpy.ndarray, optional
         For ``objective="weighted"``: w_i > 0 and f_ref,i, shape (m,).
 
@@ -74,7 +82,8 @@ class TensionSolver:
     --------
     >>> solver = TensionSolver("ipanema1")
     >>> result = solver.solve(solver.spec.home)          # static: gravity only
-    >>> result.status_name(0), result.tensions[0]         # doctest: +SKIP
+    >>> result.status_name(), result.tensions.shape       # doctest: +SKIP
+    ('optimal', (8,))
     """
 
     def __init__(
@@ -93,11 +102,24 @@ class TensionSolver:
             self._model = robot
         else:
             self.spec = load_robot(robot)
-        if method not in METHODS:
-            raise InputError(f"unknown method {method!r} (expected one of: {', '.join(METHODS)})")
-        self.method = method
+        if method not in METHODS + ("auto",):
+            raise InputError(
+                f"unknown method {method!r} (expected one of: {', '.join(METHODS)}, auto)"
+            )
         check_scale(self.spec)
         self.objective = make_objective(self.spec, objective, weights, reference)
+        self._auto = method == "auto"
+        if self._auto:
+            from cdpr_sym.ccache.compiler import compiler_available
+
+            usable = self.objective.name in C_OBJECTIVES and compiler_available()
+            method = "c" if usable else "fast"
+        elif method == "c" and self.objective.name not in C_OBJECTIVES:
+            raise InputError(
+                f"method 'c' offers the {' and '.join(C_OBJECTIVES)} objectives only, not "
+                f"{self.objective.name!r} (use method 'fast', 'reference' or 'clarabel')"
+            )
+        self.method = method
         self.floor = wrench_floor(self.spec)
         self._cable_wrench: CableWrench | None = None
         self._reference = None
@@ -142,14 +164,31 @@ class TensionSolver:
     # -- solving ----------------------------------------------------------------------------
 
     def solve(self, q: Any, qd: Any = None, qdd: Any = None, w_ext: Any = None) -> TensionResult:
-        """Tensions at N states (q of shape (6,) or (N, 6); qd, qdd, w_ext alike or None)."""
+        """Tensions at one state or at N states.
+
+        Parameters
+        ----------
+        q : array_like
+            One pose, shape (6,), or N poses, shape (N, 6).
+        qd, qdd, w_ext : array_like, optional
+            Rates, accelerations and external wrench, each (6,) (for every state) or (N, 6);
+            None is zero (and with ``qd`` and ``qdd`` both None: at rest, closed forms).
+
+        Returns
+        -------
+        TensionResult
+            For one pose (q of shape (6,)) a single-pose result: tensions (m,), status and
+            residual 0-d (:meth:`TensionResult.one`); for N poses tensions (N, m), status (N,).
+        """
+        one = np.ndim(q) == 1
         q = as_poses(q)
         if self.method == "c":
-            return self._solve_c(q, qd, qdd, w_ext)
-        w_mat, w_c = self.cable_wrench(q, qd, qdd, w_ext)
-        result = self.solve_matrices(w_mat, w_c)
-        self._mark_euler(result, q)
-        return result
+            result = self._solve_c(q, qd, qdd, w_ext)
+        else:
+            w_mat, w_c = self.cable_wrench(q, qd, qdd, w_ext)
+            result = self.solve_matrices(w_mat, w_c)
+            self._mark_euler(result, q)
+        return result.one() if one else result
 
     def solve_wrench(self, q: Any, wrench: Any) -> TensionResult:
         """Tensions with W(q) f = ``wrench`` given directly (N, 6) instead of from dynamics."""
@@ -238,7 +277,10 @@ class TensionSolver:
         f: np.ndarray,
         active: np.ndarray,
         info: dict[str, Any],
+        accepted: np.ndarray | None = None,
     ) -> TensionResult:
+        """The result of a solve; ``accepted`` marks optimal rows whose (clipped) f has
+        already passed :func:`check_solution` (not checked twice)."""
         spec = self.spec
         status = np.asarray(status, dtype=np.int8).copy()
         reasons = np.full(status.shape[0], "", dtype=object)
@@ -253,7 +295,10 @@ class TensionSolver:
             "boundary of the feasible set within the tolerance 1e-9 fscale, or badly "
             "conditioned)"
         )
-        good = np.flatnonzero(status == OPTIMAL)
+        good = status == OPTIMAL
+        if accepted is not None:
+            good &= ~accepted
+        good = np.flatnonzero(good)
         f = np.array(f, dtype=float)
         active = np.array(active, dtype=np.int8)
         if good.size:
@@ -314,12 +359,17 @@ class TensionSolver:
         return self._reference
 
     def _solve_c(self, q: np.ndarray, qd: Any, qdd: Any, w_ext: Any) -> TensionResult:
-        if self.objective.name == "weighted":
-            raise InputError("method 'c' offers the midpoint and min-norm objectives only")
         if self._c is None:
+            from cdpr_sym.ccache.compiler import CompilerError
             from cdpr_sym.tension.csolver import CTension
 
-            self._c = CTension(self.spec, model=self._model)
+            try:
+                self._c = CTension(self.spec, model=self._model)
+            except CompilerError:
+                if not self._auto:
+                    raise
+                self.method = "fast"  # auto: no usable compiler after all
+                return self.solve(q, qd, qdd, w_ext)  # q is (N, 6) here: a batch result
         n = q.shape[0]
         status, f, active, w_c, w_mat = self._c.solve(
             q,
@@ -331,19 +381,23 @@ class TensionSolver:
         info: dict[str, Any] = {}
         # rows the C solver leaves undecided (status < 0, see csolver) or answers that fail
         # the acceptance test go to the numpy solver (and from there to the reference one)
+        # (checked once here: the rows that pass keep their clipped f in _result)
         redo = status < 0
+        accepted = np.zeros(n, dtype=bool)
         good = np.flatnonzero(status == OPTIMAL)
         if good.size:
-            _, ok, _ = check_solution(
+            fc, ok, _ = check_solution(
                 w_mat[good], w_c[good], f[good], self.spec.fmin, self.spec.fmax, self.floor
             )
+            f[good] = fc
             redo[good[~ok]] = True
+            accepted[good[ok]] = True
         rows = np.flatnonzero(redo & ~euler_singular(q))
         info["fallback"] = int(rows.size)
         if rows.size:
             st, fs, act = self._fast(w_mat[rows], w_c[rows], {})
             status[rows], f[rows], active[rows] = st, fs, act
-        result = self._result(w_mat, w_c, status, f, active, info)
+        result = self._result(w_mat, w_c, status, f, active, info, accepted)
         self._mark_euler(result, q)
         return result
 

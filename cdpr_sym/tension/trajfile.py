@@ -1,0 +1,345 @@
+"""Trajectory files: CSV or Parquet in, the tensions as CSV or Parquet out (by the extension).
+
+Input (DESIGN.md, issue 5): the columns ``t,x,y,z,theta,phi,psi`` (any order) and optionally
+the rates ``xd,yd,zd,thetad,phid,psid`` and the accelerations ``xdd,ydd,...,psidd`` (each
+group complete or absent); one sample per row, t strictly increasing, every value finite and
+within :data:`POSE_BOUND`, :data:`RATE_BOUND`, :data:`ACCELERATION_BOUND`.
+
+* CSV (:func:`read_csv`): a header line, one sample per line. A UTF-8 byte-order mark (as
+  spreadsheet programs write) is accepted and blank lines are ignored. A well-formed file is
+  parsed by pyarrow and checked column-wise with numpy; any file that this fast reader does
+  not take as it is (a parse error, an odd line structure, a value out of range) is read again
+  cell by cell by the checking reader of :mod:`cdpr_sym.tension.csvcheck`, which accepts
+  exactly the same files and whose errors name the file, the line and the column.
+* Parquet (:func:`read_parquet`): one numeric column each (as ``cdpr-sym trajectory --out
+  x.parquet`` writes); errors name the file, the row (1 = the first sample) and the column.
+
+Output (:func:`write_tensions`): ``t,status,f1,...,fm,residual`` with status ``optimal``,
+``infeasible``, ``singular`` or ``not-converged``; tensions and residual are NaN unless
+optimal. CSV holds every float in its shortest round-trip form (``nan`` where not optimal);
+Parquet one float64 column each and status as a string. Written atomically
+(:func:`cdpr_sym.atomic.atomic_path`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import stat
+from pathlib import Path
+
+import numpy as np
+
+from cdpr_sym.atomic import atomic_path
+from cdpr_sym.errors import InputError
+from cdpr_sym.memory import check_memory
+from cdpr_sym.tension.problem import STATUS_NAMES, TensionResult
+
+POSE = ("x", "y", "z", "theta", "phi", "psi")
+RATES = tuple(c + "d" for c in POSE)
+ACCELERATIONS = tuple(c + "dd" for c in POSE)
+REQUIRED = ("t",) + POSE
+#: Largest magnitude of a pose [m, rad], rate and acceleration in a trajectory (as the command
+#: line's --q, --qd, --qdd): far beyond any robot, never near overflow.
+POSE_BOUND, RATE_BOUND, ACCELERATION_BOUND = 1e6, 1e6, 1e9
+BOUND = {c: POSE_BOUND for c in POSE} | {c: RATE_BOUND for c in RATES}
+BOUND |= {c: ACCELERATION_BOUND for c in ACCELERATIONS} | {"t": 1e12}
+#: Memory per CSV line while reading [bytes]: up to 19 floats in a list (32 bytes each with
+#: its pointer), the array (8 each), the line number, with room for the list overheads.
+BYTES_PER_LINE = 19 * 40 + 200
+
+
+@dataclasses.dataclass
+class Trajectory:
+    """Samples of a trajectory.
+
+    Attributes
+    ----------
+    t : numpy.ndarray
+        (N,) strictly increasing times [s].
+    q : numpy.ndarray
+        (N, 6) poses.
+    qd, qdd : numpy.ndarray or None
+        (N, 6) rates and accelerations, when the file had them.
+    lines : numpy.ndarray
+        (N,) where each sample is in its file: the line (1 = the header) of a CSV file, the row
+        (1 = the first sample) of a Parquet file.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray | None = None
+    qdd: np.ndarray | None = None
+    lines: np.ndarray | None = None
+
+
+def is_parquet(path: str | Path) -> bool:
+    """Whether a file name means Parquet (``.parquet``, any case); anything else is CSV."""
+    return str(path).lower().endswith(".parquet")
+
+
+def read_trajectory(path: str | Path) -> Trajectory:
+    """Read a trajectory file, Parquet or CSV by its extension (see the module docstring).
+
+    Raises
+    ------
+    InputError
+        Missing or unreadable file, bad columns or values (naming the file, line or row, and
+        column).
+    """
+    return read_parquet(path) if is_parquet(path) else read_csv(path)
+
+
+def check_columns(where: str, header: list[str]) -> tuple[dict[str, int], dict[str, bool]]:
+    """Check a trajectory's column names; the index of each and which groups are present.
+
+    ``where`` opens every message (``"file: line 1"``).
+    """
+    known = set(REQUIRED) | set(RATES) | set(ACCELERATIONS)
+    for name in header:
+        if name not in known:
+            raise InputError(
+                f"{where}: unknown column {cut(name)!r} (expected t,x,y,z,theta,phi,psi and "
+                "optionally xd..psid, xdd..psidd)"
+            )
+    for name in set(header):
+        if header.count(name) > 1:
+            raise InputError(f"{where}: column {name!r} appears twice")
+    missing = [c for c in REQUIRED if c not in header]
+    if missing:
+        raise InputError(f"{where}: missing column(s) {', '.join(missing)}")
+    groups = {}
+    for label, cols in (("rates", RATES), ("accelerations", ACCELERATIONS)):
+        present = [c for c in cols if c in header]
+        if present and len(present) < 6:
+            absent = [c for c in cols if c not in header]
+            raise InputError(
+                f"{where}: the {label} columns must all be present or all absent "
+                f"(missing {', '.join(absent)})"
+            )
+        groups[label] = bool(present)
+    return {name: i for i, name in enumerate(header)}, groups
+
+
+def cut(text: str, limit: int = 40) -> str:
+    """``text``, shortened to ``limit`` characters with ``...`` for messages."""
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def first_bad_value(header: list[str], data: np.ndarray) -> tuple[int, int, str] | None:
+    """The first value (row by row, then column) that is not finite or beyond its bound:
+    (row, column, what was expected), or None."""
+    bounds = np.array([BOUND[c] for c in header])
+    with np.errstate(invalid="ignore"):
+        finite = np.isfinite(data)
+        bad = ~finite | ~(np.abs(data) <= bounds)
+    if not bad.any():
+        return None
+    k, j = divmod(int(np.argmax(bad.ravel())), len(header))
+    if not finite[k, j]:
+        return k, j, "a finite number"
+    return k, j, f"a magnitude at most {BOUND[header[j]]:g}"
+
+
+def assemble(
+    path: Path, header: list[str], data: np.ndarray, lines: np.ndarray, unit: str = "line"
+) -> Trajectory:
+    """The trajectory of checked values (N, columns), with t checked to increase strictly and
+    enough samples for missing derivatives."""
+    index, groups = check_columns(f"{path}: {unit} 1" if unit == "line" else str(path), header)
+    t = data[:, index["t"]]
+    steps = np.flatnonzero(~(t[1:] > t[:-1]))
+    if steps.size:
+        k = int(steps[0]) + 1
+        raise InputError(
+            f"{path}: {unit} {lines[k]}: t = {t[k]:g} is not greater than the previous "
+            f"t = {t[k - 1]:g} (t must increase strictly)"
+        )
+    q = data[:, [index[c] for c in POSE]]
+    qd = data[:, [index[c] for c in RATES]] if groups["rates"] else None
+    qdd = data[:, [index[c] for c in ACCELERATIONS]] if groups["accelerations"] else None
+    if (qd is None or qdd is None) and t.size < 3:
+        raise InputError(
+            f"{path}: {t.size} sample(s): at least 3 are needed to compute the missing "
+            "derivatives (or give the xd..psid and xdd..psidd columns)"
+        )
+    return Trajectory(t, q, qd, qdd, np.asarray(lines))
+
+
+# -- CSV ------------------------------------------------------------------------------------
+
+
+def read_csv(path: str | Path) -> Trajectory:
+    """Read a trajectory CSV (see the module docstring): pyarrow for a well-formed file, the
+    checking reader (:func:`cdpr_sym.tension.csvcheck.read_checked`) for anything else.
+
+    Raises
+    ------
+    InputError
+        Missing file, bad header, wrong number of fields, a non-number, t not increasing.
+    """
+    from cdpr_sym.tension.csvcheck import count_lines, read_checked
+
+    path = Path(path)
+    check_memory(count_lines(path) * BYTES_PER_LINE, f"reading the trajectory {path}")
+    raw = _regular_bytes(path)
+    fast = None if raw is None else _read_csv_fast(path, raw)
+    return fast if fast is not None else read_checked(path)
+
+
+def _regular_bytes(path: Path) -> bytes | None:
+    """The bytes of a regular file, or None (not one, or unreadable: the checking reader then
+    names the error)."""
+    try:
+        with path.open("rb") as handle:
+            if not stat.S_ISREG(os.fstat(handle.fileno()).st_mode):
+                return None
+            return handle.read()
+    except OSError:
+        return None
+
+
+def _read_csv_fast(path: Path, raw: bytes) -> Trajectory | None:
+    """The trajectory of a well-formed CSV by pyarrow, or None for anything the checking reader
+    must look at: a header that is not plain names, a parse or conversion error, a line
+    structure other than one sample per line (blank lines, lone CR, quoted line breaks), a
+    value that is not finite or is beyond its bound, t not increasing, too few samples."""
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+
+    body = raw[3:] if raw.startswith(b"\xef\xbb\xbf") else raw
+    end = body.find(b"\n")
+    try:
+        header = body[: end if end >= 0 else len(body)].decode("ascii").rstrip("\r").split(",")
+        check_columns(str(path), header)
+    except (UnicodeDecodeError, InputError):
+        return None
+    convert = pacsv.ConvertOptions(
+        column_types={name: pa.float64() for name in header},
+        null_values=[],
+        strings_can_be_null=False,
+        quoted_strings_can_be_null=False,
+    )
+    try:
+        table = pacsv.read_csv(
+            pa.BufferReader(body),
+            read_options=pacsv.ReadOptions(
+                column_names=header, skip_rows=1, use_threads=False, block_size=1 << 26
+            ),
+            parse_options=pacsv.ParseOptions(newlines_in_values=False, ignore_empty_lines=False),
+            convert_options=convert,
+        )
+    except (pa.ArrowException, ValueError):
+        return None
+    n = table.num_rows
+    if n == 0 or body.count(b"\n") + (0 if body.endswith(b"\n") else 1) != n + 1:
+        return None
+    if body.count(b"\r") != body.count(b"\r\n"):
+        return None  # lone carriage returns: let the csv module decide
+    data = np.column_stack([table.column(i).to_numpy() for i in range(len(header))])
+    if first_bad_value(header, data) is not None:
+        return None
+    try:
+        return assemble(path, header, data, np.arange(2, n + 2))
+    except InputError:
+        return None
+
+
+def write_tensions(path: str | Path, t: np.ndarray, result: TensionResult) -> None:
+    """Write ``t,status,f1..fm,residual``, Parquet or CSV by the extension of ``path`` (see the
+    module docstring), atomically: the old file stays whole until the new one is complete."""
+    if is_parquet(path):
+        write_parquet(path, t, result)
+    else:
+        write_csv(path, t, result)
+
+
+def _table(t: np.ndarray, result: TensionResult):  # noqa: ANN202 - a pyarrow.Table
+    import pyarrow as pa
+
+    m = result.tensions.shape[1]
+    status = pa.DictionaryArray.from_arrays(
+        pa.array(result.status.astype(np.int32)), pa.array(list(STATUS_NAMES))
+    ).cast(pa.string())
+    columns = {"t": np.asarray(t, dtype=float), "status": status}
+    columns |= {f"f{i + 1}": np.ascontiguousarray(result.tensions[:, i]) for i in range(m)}
+    columns["residual"] = np.asarray(result.residual, dtype=float)
+    return pa.table(columns)
+
+
+def write_csv(path: str | Path, t: np.ndarray, result: TensionResult) -> None:
+    """Write ``t,status,f1..fm,residual`` as CSV (floats in shortest round-trip form, ``nan``
+    where not optimal), atomically."""
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+
+    table = _table(t, result)
+    sink = pa.BufferOutputStream()
+    options = pacsv.WriteOptions(include_header=False, quoting_style="none")
+    pacsv.write_csv(table, sink, options)
+    with atomic_path(Path(path), "out") as tmp, tmp.open("wb") as handle:
+        handle.write((",".join(table.column_names) + "\n").encode("ascii"))
+        handle.write(sink.getvalue().to_pybytes())
+
+
+def write_parquet(path: str | Path, t: np.ndarray, result: TensionResult) -> None:
+    """Write ``t,status,f1..fm,residual`` as Parquet (float64 columns, status as a string),
+    atomically."""
+    import pyarrow.parquet as pq
+
+    with atomic_path(Path(path), "out") as tmp:
+        pq.write_table(_table(t, result), tmp)
+
+
+# -- Parquet --------------------------------------------------------------------------------
+
+
+def read_parquet(path: str | Path) -> Trajectory:
+    """Read a trajectory in Parquet: one numeric column per name (see the module docstring).
+
+    Raises
+    ------
+    InputError
+        Missing or not a Parquet file, bad column names, a column that is not numeric, a
+        missing, non-finite or out-of-bound value (naming the row and the column), t not
+        increasing.
+    """
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    path = Path(path)
+    try:
+        if not stat.S_ISREG(path.stat().st_mode):
+            raise InputError(f"{path}: not a regular file (a device, pipe or socket)")
+        handle = pq.ParquetFile(path)
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read the trajectory: {exc.strerror or exc}") from None
+    except (pa.ArrowException, ValueError) as exc:
+        raise InputError(f"{path}: not a Parquet file ({cut(str(exc), 120)})") from None
+    rows = handle.metadata.num_rows
+    check_memory(rows * BYTES_PER_LINE, f"reading the trajectory {path}")
+    header = list(handle.schema_arrow.names)
+    check_columns(str(path), header)
+    try:
+        table = handle.read()
+    except (pa.ArrowException, ValueError, OSError) as exc:
+        raise InputError(f"{path}: cannot read the Parquet data ({cut(str(exc), 120)})") from None
+    if rows == 0:
+        raise InputError(f"{path}: no samples")
+    columns = []
+    for name, column in zip(header, table.columns, strict=True):
+        kind = column.type
+        if not (pa.types.is_floating(kind) or pa.types.is_integer(kind)):
+            raise InputError(f"{path}: column {name}: expected numbers, got {kind}")
+        if column.null_count:
+            k = int(np.flatnonzero(column.is_null().to_numpy(zero_copy_only=False))[0])
+            raise InputError(f"{path}: row {k + 1}: column {name}: missing value")
+        columns.append(column.to_numpy().astype(float, copy=False))
+    data = np.column_stack(columns)
+    bad = first_bad_value(header, data)
+    if bad is not None:
+        k, j, expected = bad
+        raise InputError(
+            f"{path}: row {k + 1}: column {header[j]}: expected {expected}, got {data[k, j]!r}"
+        )
+    return assemble(path, header, data, np.arange(1, rows + 1), unit="row")

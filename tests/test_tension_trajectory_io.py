@@ -1,0 +1,287 @@
+"""`cdpr-sym tension --trajectory` fast path (issue 12): pyarrow reading and writing, the C
+solver by default, Parquet in and out, the CLI's methods and objectives.
+
+References: the previous path (numpy solver, ``--method fast``) on a real trajectory made by
+cdpr_sym.motion, the acceptance test recomputed from W and w_c, the checking CSV reader
+(csvcheck) for the fast one, cvxpy + Clarabel for every method and objective.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cdpr_sym import motion
+from cdpr_sym.cli import main, tension_cmd
+from cdpr_sym.errors import InputError
+from cdpr_sym.robot import load_robot
+from cdpr_sym.tension import METHODS, OBJECTIVES, TensionSolver
+from cdpr_sym.tension.acceptance import check_solution
+from cdpr_sym.tension.csvcheck import read_checked
+from cdpr_sym.tension.trajectory import read_csv, read_parquet, read_trajectory
+
+pq = pytest.importorskip("pyarrow.parquet")
+needs_cc = pytest.mark.skipif(shutil.which("cc") is None, reason="needs a C compiler (cc)")
+HEADER = "t,x,y,z,theta,phi,psi"
+
+
+def run(capsys: pytest.CaptureFixture, *argv: str) -> tuple[int, str, str]:
+    status = main(list(argv))
+    out, err = capsys.readouterr()
+    return status, out, err
+
+
+def read_out(path: Path) -> tuple[list[str], np.ndarray, np.ndarray]:
+    """Header, status column and the numbers (t, f1..fm, residual) of a tension CSV."""
+    with path.open() as handle:
+        rows = list(csv.reader(handle))
+    status = np.array([r[1] for r in rows[1:]])
+    numbers = np.array([[float(r[0])] + [float(v) for v in r[2:]] for r in rows[1:]])
+    return rows[0], status, numbers
+
+
+def figure_eight_file(path: Path, robot: str = "ipanema2", size: float = 1.0) -> motion.Motion:
+    spec = load_robot(robot)
+    move = motion.figure_eight(spec.home, width=size, height=0.5 * size, duration=4.0, rate=250.0)
+    motion.write(move, str(path))
+    return move
+
+
+@needs_cc
+def test_default_c_path_equals_the_numpy_path_on_a_real_trajectory(
+    capsys: pytest.CaptureFixture, tmp_path: Path
+) -> None:
+    """A figure eight of cdpr_sym.motion, large enough to leave IPAnema 2's wrench-feasible
+    set: the C path (default) and --method fast give the same status on every row and the same
+    tensions to 1e-9 fmax; every optimal row passes the acceptance test recomputed here; the
+    others have NaN tensions and a status that says so."""
+    spec = load_robot("ipanema2")
+    src = tmp_path / "eight.csv"
+    move = figure_eight_file(src, size=9.0)
+    outs = {}
+    for method in ("auto", "fast"):
+        dst = tmp_path / f"{method}.csv"
+        status, out, err = run(
+            capsys, "tension", "ipanema2", "--trajectory", str(src), "--out", str(dst),
+            "--method", method, "--json",
+        )  # fmt: skip
+        doc = json.loads(out)
+        assert doc["method"] == ("c" if method == "auto" else "fast")
+        assert status == (3 if doc["optimal"] < doc["poses"] else 0), err
+        outs[method] = read_out(dst)
+    (h_c, st_c, num_c), (h_f, st_f, num_f) = outs["auto"], outs["fast"]
+    assert h_c == h_f == ["t", "status"] + [f"f{i}" for i in range(1, 9)] + ["residual"]
+    assert len(st_c) == move.t.size
+    np.testing.assert_array_equal(st_c, st_f)
+    optimal = st_c == "optimal"
+    assert 0 < optimal.sum() < optimal.size  # both verdicts occur
+    assert set(st_c[~optimal]) <= {"infeasible", "singular", "not-converged"}
+    fmax = float(spec.fmax.max())
+    assert np.abs(num_c[optimal, 1:9] - num_f[optimal, 1:9]).max() <= 1e-9 * fmax
+    assert np.all(np.isnan(num_c[~optimal, 1:]))
+    np.testing.assert_array_equal(num_c[:, 0], move.t)
+    solver = TensionSolver(spec)
+    w_mat, w_c = solver.cable_wrench(move.q, move.qd, move.qdd)
+    _, ok, _ = check_solution(
+        w_mat[optimal], w_c[optimal], num_c[optimal, 1:9], spec.fmin, spec.fmax, solver.floor
+    )
+    assert ok.all()
+    res = np.linalg.norm(
+        np.einsum("nij,nj->ni", w_mat[optimal], num_c[optimal, 1:9]) - w_c[optimal], axis=1
+    )
+    np.testing.assert_allclose(num_c[optimal, 9], res, rtol=1e-6, atol=1e-9)
+
+
+def test_parquet_in_and_out_equal_csv(capsys: pytest.CaptureFixture, tmp_path: Path) -> None:
+    """The same motion as CSV and as Parquet: the same trajectory is read; --out x.parquet
+    holds exactly the values of --out x.csv; simulate reads Parquet too."""
+    move = figure_eight_file(tmp_path / "m.csv", robot="ipanema1", size=0.4)
+    motion.write(move, str(tmp_path / "m.parquet"))
+    a, b = read_trajectory(tmp_path / "m.csv"), read_trajectory(tmp_path / "m.parquet")
+    for name in ("t", "q", "qd", "qdd"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+    np.testing.assert_array_equal(b.lines, np.arange(1, move.t.size + 1))  # rows
+    for src, dst in (("m.csv", "o.csv"), ("m.parquet", "o.parquet")):
+        argv = ["tension", "ipanema1", "--trajectory", str(tmp_path / src)]
+        assert run(capsys, *argv, "--out", str(tmp_path / dst))[0] == 0
+    header, status, numbers = read_out(tmp_path / "o.csv")
+    table = pq.read_table(tmp_path / "o.parquet")
+    assert table.column_names == header
+    assert str(table.schema.field("status").type) == "string"
+    assert table.column("status").to_pylist() == list(status)
+    cols = [table.column(c).to_numpy() for c in header if c != "status"]
+    np.testing.assert_array_equal(np.column_stack(cols), numbers)
+    status, out, err = run(
+        capsys, "simulate", "ipanema1", "--trajectory", str(tmp_path / "m.parquet"),
+        "--duration", "0.2", "--json",
+    )  # fmt: skip
+    assert status == 0, err
+    from_parquet = json.loads(out)
+    argv = ["simulate", "ipanema1", "--trajectory", str(tmp_path / "m.csv"), "--duration", "0.2"]
+    status, out, err = run(capsys, *argv, "--json")
+    assert status == 0, err
+    assert from_parquet["rms_error"] == json.loads(out)["rms_error"]
+
+
+def write_parquet(path: Path, columns: dict) -> None:
+    import pyarrow as pa
+
+    pq.write_table(pa.table(columns), path)
+
+
+def test_bad_parquet_exits_2_naming_file_row_and_column(
+    capsys: pytest.CaptureFixture, tmp_path: Path
+) -> None:
+    t = np.linspace(0, 1, 5)
+    good = {"t": t} | {c: np.zeros(5) for c in HEADER.split(",")[1:]}
+    good["z"] = np.ones(5)
+    cases = [
+        ({k: v for k, v in good.items() if k != "psi"}, "missing column(s) psi"),
+        (good | {"speed": t}, "unknown column 'speed'"),
+        (good | {"y": np.array(["a"] * 5)}, "column y: expected numbers, got string"),
+        (
+            good | {"z": np.array([1.0, 1.0, np.nan, 1.0, 1.0])},
+            "row 3: column z: expected a finite",
+        ),
+        (good | {"x": np.array([0, 0, 0, 2e6, 0.0])}, "row 4: column x: expected a magnitude"),
+        (good | {"t": np.array([0, 0.1, 0.1, 0.2, 0.3])}, "row 3: t = 0.1 is not greater"),
+    ]
+    for k, (columns, message) in enumerate(cases):
+        src = tmp_path / f"bad{k}.parquet"
+        write_parquet(src, columns)
+        dst = tmp_path / "out.parquet"
+        status, _, err = run(
+            capsys, "tension", "ipanema1", "--trajectory", str(src), "--out", str(dst)
+        )
+        assert status == 2 and str(src) in err and message in err, (message, err)
+        assert err.count("\n") == 1 and "Traceback" not in err and not dst.exists()
+    nulls = tmp_path / "nulls.parquet"
+    import pyarrow as pa
+
+    pq.write_table(pa.table(good | {"x": pa.array([0.0, None, 0.0, 0.0, 0.0])}), nulls)
+    with pytest.raises(InputError, match="row 2: column x: missing value"):
+        read_parquet(nulls)
+    fake = tmp_path / "fake.parquet"
+    fake.write_text(HEADER + "\n0,0,0,1,0,0,0\n")
+    with pytest.raises(InputError, match="not a Parquet file"):
+        read_trajectory(fake)
+
+
+ODD_FILES = [
+    HEADER + "\n0,0,0,1,0,0,0\n0.1,0,0,1,0,0,0\n0.2,0,0,1,0,0,0\n",  # plain
+    HEADER + "\r\n0,0,0,1,0,0,0\r\n0.1,0,0,1,0,0,0\r\n0.2,0,0,1,0,0,0\r\n",  # CRLF
+    HEADER + "\n0,0,0,1,0,0,0\n\n0.1,0,0,1,0,0,0\n0.2,0,0,1,0,0,0",  # blank line, no final LF
+    HEADER + "\r0,0,0,1,0,0,0\r0.1,0,0,1,0,0,0\r0.2,0,0,1,0,0,0\r",  # lone CR
+    " t, x,y,z,theta,phi,psi\n0, 0 ,0,1,0,0,0\n+0.1,0,0,1e0,0,0,0\n.2,0,0,1.,0,0,0\n",  # spaces
+    HEADER + '\n0,0,0,1,0,0,0\n"0.1",0,0,1,0,0,0\n0.2,0,0,1_0,0,0,0\n',  # quotes, underscore
+    HEADER + "\n0,0,0,1,0,0,0\n0.1,0,0,1,0,0,0\n0.2,0,0,1,0,0,inf\n",  # not finite
+    HEADER + "\n0,0,0,1,0,0,0\n0.1,0,0,,0,0,0\n0.2,0,0,1,0,0,0\n",  # empty cell
+    HEADER + "\n0,0,0,1,0,0,0\n0.1,0,0,1,0,0\n0.2,0,0,1,0,0,0\n",  # short row
+    HEADER + "\n0,0,0,1,0,0,0\n0.1,0,0,1,0,0,0,5\n",  # long row
+    HEADER + "\n0,0,0,1,0,0,0\n0.1,0,0,0x1,0,0,0\n0.2,0,0,1,0,0,0\n",  # hexadecimal
+    HEADER + "\n0,0,0,1,0,0,0\n0.1,0,0,1,0,0,0\n0.1,0,0,1,0,0,0\n",  # t repeated
+    HEADER + "\n0,0,0,1,0,0,0\n0.1,0,0,1,0,0,0\n",  # two samples
+    HEADER + ",xd,yd,zd,thetad,phid,psid,xdd,ydd,zdd,thetadd,phidd,psidd\n" + "0," * 18 + "0\n",
+    "\ufeff" + HEADER + "\n0,1e-300,0,1,0,0,0\n1e-5,1.5e-7,0,1,0,0,0\n2,-0,0,1,0,0,0\n",  # BOM
+]
+
+
+@pytest.mark.parametrize("k", range(len(ODD_FILES)))
+def test_fast_csv_reader_agrees_with_the_checking_reader(k: int, tmp_path: Path) -> None:
+    """Every file: both readers accept it with the same values and lines, or both refuse it
+    with the same message."""
+    path = tmp_path / "odd.csv"
+    path.write_bytes(ODD_FILES[k].encode("utf-8"))
+    results = []
+    for reader in (read_csv, read_checked):
+        try:
+            traj = reader(path)
+            results.append(("ok", traj.t.tolist(), traj.q.tolist(), traj.lines.tolist(),
+                            None if traj.qd is None else traj.qd.tolist()))  # fmt: skip
+        except InputError as exc:
+            results.append(("error", str(exc)))
+    assert results[0] == results[1]
+
+
+def test_fast_csv_reader_reads_round_trip_floats_exactly(tmp_path: Path) -> None:
+    rng = np.random.default_rng(3)
+    data = np.column_stack(
+        [np.arange(300) * 0.01, rng.normal(0, 1, (300, 6)) * 10.0 ** rng.integers(-12, 5, (300, 6))]
+    )
+    path = tmp_path / "r.csv"
+    path.write_text(
+        HEADER + "\n" + "".join(",".join(repr(float(v)) for v in row) + "\n" for row in data)
+    )
+    traj = read_csv(path)
+    np.testing.assert_array_equal(traj.t, data[:, 0])
+    np.testing.assert_array_equal(traj.q, data[:, 1:])
+    np.testing.assert_array_equal(traj.lines, np.arange(2, 302))
+
+
+def test_cli_choices_are_the_python_api_names() -> None:
+    assert set(tension_cmd.OBJECTIVE_CHOICES) == set(OBJECTIVES)
+    assert set(tension_cmd.METHOD_CHOICES) == set(METHODS) | {"auto"}
+
+
+STATE = [0.2, -0.1, 1.05, 0.04, -0.03, 0.08]
+RATES = [0.1, 0.2, -0.1, 0.3, -0.2, 0.1]
+ACC = [1.0, -0.5, 0.2, 0.4, 0.1, -0.3]
+WEIGHTS = [1.0, 2.0, 0.5, 1.0, 3.0, 1.0, 0.7, 1.2]
+REFERENCE = [300.0, 350.0, 400.0, 300.0, 250.0, 360.0, 380.0, 330.0]
+
+
+@pytest.mark.parametrize("objective", OBJECTIVES)
+@pytest.mark.parametrize("method", ["auto", "fast", "c", "reference", "clarabel"])
+def test_every_method_and_objective_against_the_reference(
+    method: str, objective: str, capsys: pytest.CaptureFixture
+) -> None:
+    """The CLI's tensions equal cvxpy + Clarabel's (TensionSolver method reference) to 1e-6
+    fmax (the reference's accuracy); method c with weighted is a clear exit 2."""
+    if method == "c" and shutil.which("cc") is None:
+        pytest.skip("needs a C compiler (cc)")
+    argv = ["tension", "ipanema1", "--q", *map(str, STATE), "--qd", *map(str, RATES)]
+    argv += ["--qdd", *map(str, ACC), "--method", method, "--objective", objective, "--json"]
+    kwargs = {}
+    if objective == "weighted":
+        argv += ["--weights", *map(str, WEIGHTS), "--reference", *map(str, REFERENCE)]
+        kwargs = {"weights": np.array(WEIGHTS), "reference": np.array(REFERENCE)}
+    status, out, err = run(capsys, *argv)
+    if method == "c" and objective == "weighted":
+        assert status == 2 and "midpoint and min-norm" in err and err.count("\n") == 1
+        return
+    assert status == 0, err
+    doc = json.loads(out)
+    ref = TensionSolver("ipanema1", objective=objective, method="reference", **kwargs)
+    expected = ref.solve(STATE, RATES, ACC)
+    assert expected.status_name() == "optimal"
+    np.testing.assert_allclose(doc["tensions"], expected.tensions, atol=720e-6)
+    used = {"auto": "fast" if objective == "weighted" or not shutil.which("cc") else "c"}
+    assert doc["method"] == used.get(method, method) and doc["objective"] == objective
+
+
+def test_weight_options_need_the_weighted_objective(capsys: pytest.CaptureFixture) -> None:
+    for argv, message in (
+        (["--weights", "1", "2"], "--weights needs --objective weighted"),
+        (["--objective", "weighted", "--weights", "1", "2"], "--weights: expected 8 numbers"),
+        (["--objective", "weighted", "--weights", *["-1"] * 8], "--weights: expected finite"),
+        (["--objective", "weighted", "--reference", "1"], "--reference: expected 8 numbers"),
+    ):
+        status, _, err = run(capsys, "tension", "ipanema1", *argv)
+        assert status == 2 and message in err and err.count("\n") == 1, err
+
+
+def test_derivatives_of_a_parquet_trajectory_name_the_file(
+    capsys: pytest.CaptureFixture, tmp_path: Path
+) -> None:
+    t = np.array([0.0, 1e-300, 2e-300])
+    src = tmp_path / "tiny.parquet"
+    write_parquet(src, {"t": t} | {c: np.array([0.0, 0.5, 0.0]) for c in HEADER.split(",")[1:]})
+    status, _, err = run(
+        capsys, "tension", "ipanema1", "--trajectory", str(src), "--out", str(tmp_path / "o.csv")
+    )
+    assert status == 2 and str(src) in err and "q' computed from the samples" in err
