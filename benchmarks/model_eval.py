@@ -189,7 +189,11 @@ def codegen_times(spec: RobotSpec, work: Path, cli: bool) -> dict[str, float]:
     again = build(spec, work / f"{spec.name}-warm")
     warm = time.perf_counter() - start
     assert again.cache_hit, spec.name
+    with_tension = build(spec, work / f"{spec.name}-tension", tension=True)
+    assert not with_tension.cache_hit and "tension" in with_tension.functions
     times = {
+        "tension_compile": with_tension.seconds["compile"],
+        "tension_total": with_tension.seconds["total"],
         "model": first.seconds["model"],
         "sources": first.seconds["sources"],
         "compile": first.seconds["compile"],
@@ -218,6 +222,16 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--cables", type=int, nargs="+", default=[8, 16, 32])
     parser.add_argument("--quick", action="store_true", help="2000 / 200 poses, 2 repeats")
+    parser.add_argument(
+        "--codegen-only", action="store_true", help="only the codegen + compile table"
+    )
+    parser.add_argument(
+        "--codegen-cables",
+        type=int,
+        nargs="*",
+        default=None,
+        help="cable counts of the random robots in the compile table (default: --cables)",
+    )
     args = parser.parse_args(argv)
     if args.quick:
         args.poses, args.slow_poses, args.repeat = 2000, 100, 3
@@ -233,71 +247,80 @@ def main(argv: list[str] | None = None) -> int:
             f"{args.slow_poses}, best of {args.repeat}"
         )
         print()
-        rows = {m: time_robot(random_robot(m, seed=m), work / f"t{m}", args) for m in args.cables}
-        print("Per pose, lengths + J + M + C q' + G (microseconds; ratio = (a) / column):")
-        print()
-        print(
-            "| m | (a) SX per pose | (b) compiled per pose | (c) batch in C | "
-            "(c') batch in C, out= reused | (d) Pinocchio crba+rnea* | (a)/(b) | (a)/(c) | "
-            "(a)/(c') |"
-        )
-        print("|---|---|---|---|---|---|---|---|---|")
-        for m, r in rows.items():
-            print(
-                f"| {m} | {r['a']:.1f} | {r['b']:.2f} | {r['c']:.3f} | {r['c_reused']:.3f} | "
-                f"{r['d']:.2f} | {r['a'] / r['b']:.1f} | {r['a'] / r['c']:.0f} | "
-                f"{r['a'] / r['c_reused']:.0f} |"
-            )
-        print()
-        print(
-            "* Pinocchio has no cables: (d) is M + C q' + G only. The same three terms from "
-            "the compiled library:"
-        )
-        print()
-        print(
-            "| m | (b) compiled per pose | (c) batch in C | (c') batch, out= reused | "
-            "(d) Pinocchio crba+rnea | (d)/(b) | (d)/(c) | (d)/(c') |"
-        )
-        print("|---|---|---|---|---|---|---|---|")
-        for m, r in rows.items():
-            print(
-                f"| {m} | {r['b_rigid']:.2f} | {r['c_rigid']:.3f} | {r['c_rigid_reused']:.3f} | "
-                f"{r['d']:.2f} | {r['d'] / r['b_rigid']:.2f} | {r['d'] / r['c_rigid']:.1f} | "
-                f"{r['d'] / r['c_rigid_reused']:.1f} |"
-            )
-        ms = np.array(list(rows), dtype=float)
-        if len(ms) >= 2:
-            print()
-            for key, label in (("c", "(c)"), ("c_reused", "(c')")):
-                cs = np.array([rows[m][key] for m in rows])
-                slope, intercept = np.polyfit(ms, cs, 1)
-                fit = np.abs(np.polyval([slope, intercept], ms) - cs).max()
-                print(
-                    f"{label} against m: {intercept:.3f} + {slope:.4f} m us per pose (largest "
-                    f"deviation from the line {fit:.3f} us); at m = {int(ms[-1])} / at "
-                    f"m = {int(ms[0])}: {cs[-1] / cs[0]:.2f} (m ratio {ms[-1] / ms[0]:.0f})"
-                )
-        print()
+        if not args.codegen_only:
+            per_pose_tables(args, work)
         print("Codegen + compile (cold: empty cache) and cached re-runs (seconds):")
         print()
         print(
             "| robot | m | model | C sources | compile | total (cold) | cached re-run | "
-            "cached `cdpr-sym codegen` (new process) |"
+            "cached `cdpr-sym codegen` (new process) | compile with --tension | total with "
+            "--tension |"
         )
-        print("|---|---|---|---|---|---|---|---|")
+        print("|---|---|---|---|---|---|---|---|---|---|")
         os.environ["CDPR_SYM_CACHE"] = str(work / "cache-codegen")  # empty again: cold
         specs = [load_robot(n) for n in builtin_names()]
-        specs += [random_robot(m, seed=m) for m in args.cables]
+        cables = args.cables if args.codegen_cables is None else args.codegen_cables
+        specs += [random_robot(m, seed=m) for m in cables]
         for spec in specs:
             t = codegen_times(spec, work, cli=spec.name in builtin_names())
             cli = "-" if np.isnan(t["cli_cached"]) else f"{t['cli_cached']:.2f}"
             print(
                 f"| {spec.name} | {spec.num_cables} | {t['model']:.3f} | {t['sources']:.3f} | "
-                f"{t['compile']:.2f} | {t['total']:.2f} | {t['cached']:.3f} | {cli} |"
+                f"{t['compile']:.2f} | {t['total']:.2f} | {t['cached']:.3f} | {cli} | "
+                f"{t['tension_compile']:.2f} | {t['tension_total']:.2f} |"
             )
     finally:
         shutil.rmtree(work, ignore_errors=True)
     return 0
+
+
+def per_pose_tables(args: argparse.Namespace, work: Path) -> None:
+    """The per-pose tables (a)-(d) and the fit against m."""
+    rows = {m: time_robot(random_robot(m, seed=m), work / f"t{m}", args) for m in args.cables}
+    print("Per pose, lengths + J + M + C q' + G (microseconds; ratio = (a) / column):")
+    print()
+    print(
+        "| m | (a) SX per pose | (b) compiled per pose | (c) batch in C | "
+        "(c') batch in C, out= reused | (d) Pinocchio crba+rnea* | (a)/(b) | (a)/(c) | "
+        "(a)/(c') |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|")
+    for m, r in rows.items():
+        print(
+            f"| {m} | {r['a']:.1f} | {r['b']:.2f} | {r['c']:.3f} | {r['c_reused']:.3f} | "
+            f"{r['d']:.2f} | {r['a'] / r['b']:.1f} | {r['a'] / r['c']:.0f} | "
+            f"{r['a'] / r['c_reused']:.0f} |"
+        )
+    print()
+    print(
+        "* Pinocchio has no cables: (d) is M + C q' + G only. The same three terms from "
+        "the compiled library:"
+    )
+    print()
+    print(
+        "| m | (b) compiled per pose | (c) batch in C | (c') batch, out= reused | "
+        "(d) Pinocchio crba+rnea | (d)/(b) | (d)/(c) | (d)/(c') |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
+    for m, r in rows.items():
+        print(
+            f"| {m} | {r['b_rigid']:.2f} | {r['c_rigid']:.3f} | {r['c_rigid_reused']:.3f} | "
+            f"{r['d']:.2f} | {r['d'] / r['b_rigid']:.2f} | {r['d'] / r['c_rigid']:.1f} | "
+            f"{r['d'] / r['c_rigid_reused']:.1f} |"
+        )
+    ms = np.array(list(rows), dtype=float)
+    if len(ms) >= 2:
+        print()
+        for key, label in (("c", "(c)"), ("c_reused", "(c')")):
+            cs = np.array([rows[m][key] for m in rows])
+            slope, intercept = np.polyfit(ms, cs, 1)
+            fit = np.abs(np.polyval([slope, intercept], ms) - cs).max()
+            print(
+                f"{label} against m: {intercept:.3f} + {slope:.4f} m us per pose (largest "
+                f"deviation from the line {fit:.3f} us); at m = {int(ms[-1])} / at "
+                f"m = {int(ms[0])}: {cs[-1] / cs[0]:.2f} (m ratio {ms[-1] / ms[0]:.0f})"
+            )
+    print()
 
 
 if __name__ == "__main__":

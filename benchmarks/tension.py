@@ -11,15 +11,29 @@ Methods, all on the same W(q) and w_c (random states, fixed seed):
 Ratios are reference time / method time, measured in this run. Before timing, the run checks
 that fast, C and the references agree (verdicts; tensions to 1e-6 fmax) and prints the result.
 
+The whole command, end to end (issue 12): ``cdpr-sym tension ipanema2 --trajectory in.csv --out
+out.csv`` as a subprocess on a figure eight of cdpr_sym.motion with --command-poses samples
+(default 40,000), minus the same command on a file holding its first sample (start-up: Python,
+imports, the robot, the C library from the cache), per pose. Against, in the same run: the
+previous path (the cell-by-cell reader, the numpy solver, ``repr`` per value on writing; this
+script with ``--old-command IN OUT``, a copy of that code), ``--method fast`` (numpy solver, new
+I/O), Parquet in and out, and the generated core ``<name>_tension_batch`` on the same states
+in-process. Before timing, the outputs are compared: same status on every row, tensions to
+1e-9 fmax.
+
 Options: --poses N (batch size of fast and C, default 10000), --reference-poses N (default 300),
---repeat R (best of R for the batch methods, default 5).
+--repeat R (best of R for the batch methods, default 5), --command-poses N, --only-command.
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
+import os
+import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -138,24 +152,157 @@ def bench(spec: RobotSpec, n: int, n_ref: int, repeat: int, folder: Path) -> lis
     return out
 
 
+def old_command(src: str, dst: str) -> None:
+    """The previous ``tension --trajectory`` path, kept here to be measured: the cell-by-cell
+    reader, the numpy solver (derivatives as before) and one ``repr`` per value on writing."""
+    from cdpr_sym.atomic import atomic_path
+    from cdpr_sym.tension.csvcheck import read_checked
+    from cdpr_sym.tension.problem import STATUS_NAMES
+    from cdpr_sym.tension.trajectory import solve_trajectory
+
+    traj = read_checked(src)
+    solver = TensionSolver(load_robot("ipanema2"), method="fast")
+    out = solve_trajectory(solver, traj.t, traj.q, traj.qd, traj.qdd)
+    res, t = out.result, out.t
+    m = res.tensions.shape[1]
+    with atomic_path(Path(dst), "out") as tmp, tmp.open("w", newline="") as handle:
+        writer = csv.writer(handle, lineterminator="\n")
+        writer.writerow(["t", "status"] + [f"f{i}" for i in range(1, m + 1)] + ["residual"])
+        for k in range(len(res)):
+            writer.writerow(
+                [repr(float(t[k])), STATUS_NAMES[int(res.status[k])]]
+                + [repr(float(v)) for v in res.tensions[k]]
+                + [repr(float(res.residual[k]))]
+            )
+
+
+def _wall(argv: list[str], repeat: int) -> float:
+    """Best wall time of a subprocess [s] (it must succeed)."""
+    best = float("inf")
+    for _ in range(repeat):
+        start = time.perf_counter()
+        subprocess.run(argv, check=True, capture_output=True)
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
+def _read_out(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    if path.suffix == ".parquet":
+        import pyarrow.parquet as pq
+
+        table = pq.read_table(path)
+        status = np.array(table.column("status").to_pylist())
+        names = [c for c in table.column_names if c.startswith("f")]
+        return status, np.column_stack([table.column(c).to_numpy() for c in names])
+    with path.open() as handle:
+        rows = list(csv.reader(handle))[1:]
+    return np.array([r[1] for r in rows]), np.array([[float(v) for v in r[2:-1]] for r in rows])
+
+
+def command_rows(n: int, repeat: int, folder: Path) -> list[tuple]:
+    """End-to-end rows of ``tension --trajectory`` (see the module docstring)."""
+    from cdpr_sym import motion
+    from cdpr_sym.tension.trajectory import read_csv
+
+    spec = load_robot("ipanema2")
+    rate = 1000.0
+    move = motion.figure_eight(spec.home, width=1.0, height=0.5, duration=(n - 1) / rate, rate=rate)
+    big, one = folder / "in.csv", folder / "one.csv"
+    motion.write(move, str(big))
+    motion.write(move, str(folder / "in.parquet"))
+    lines = big.read_text().splitlines(keepends=True)
+    one.write_text("".join(lines[:2]))
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    pq.write_table(pq.read_table(folder / "in.parquet").slice(0, 1), folder / "one.parquet")
+    cli = [sys.executable, "-m", "cdpr_sym", "tension", "ipanema2", "--force"]
+    old = [sys.executable, __file__, "--old-command"]
+    paths = {
+        "new": (cli + ["--trajectory"], "in.csv", "one.csv", "new.csv", []),
+        "fast": (cli + ["--trajectory"], "in.csv", "one.csv", "fast.csv", ["--method", "fast"]),
+        "parquet": (cli + ["--trajectory"], "in.parquet", "one.parquet", "new.parquet", []),
+        "old": (old, "in.csv", "one.csv", "old.csv", []),
+    }
+
+    def argv(key: str, src: str, dst: str) -> list[str]:
+        head, _, _, _, extra = paths[key]
+        tail = [str(folder / dst)] if key == "old" else ["--out", str(folder / dst)]
+        return head + [str(folder / src)] + tail + extra
+
+    # -- correctness in the same run --------------------------------------------------------
+    for key, (_, src, _, dst, _) in paths.items():
+        subprocess.run(argv(key, src, dst), check=True, capture_output=True)
+    ref_status, ref_f = _read_out(folder / "old.csv")
+    fmax = float(spec.fmax.max())
+    for key in ("new", "fast", "parquet"):
+        status, f = _read_out(folder / paths[key][3])
+        assert np.array_equal(status, ref_status), f"{key}: statuses differ from the old path"
+        ok = ref_status == "optimal"
+        assert np.all(np.abs(f[ok] - ref_f[ok]) <= 1e-9 * fmax), key
+    del pa
+    print(
+        f"  command: {n} poses ({int(np.sum(ref_status == 'optimal'))} optimal): new, fast and "
+        "Parquet paths = the old path (statuses; tensions to 1e-9 fmax)",
+        file=sys.stderr,
+    )
+    # -- timing -----------------------------------------------------------------------------
+    per_pose = {}
+    for key, (_, src, small, dst, _) in paths.items():
+        full = _wall(argv(key, src, dst), repeat)
+        start = _wall(argv(key, small, "s-" + dst), repeat)
+        per_pose[key] = ((full - start) / (n - 1), start)
+    traj = read_csv(big)
+    ctension = CTension(spec)
+    core = best_time(lambda: ctension.solve(traj.q, traj.qd, traj.qdd, None, "midpoint"), 5) / n
+    t_old = per_pose["old"][0]
+    rows = [
+        ("previous path (csv + float, numpy solver, repr)", per_pose["old"]),
+        ("tension --trajectory in.csv --out out.csv (default: C)", per_pose["new"]),
+        ("same, --method fast", per_pose["fast"]),
+        ("same, in.parquet --out out.parquet", per_pose["parquet"]),
+    ]
+    out = [(label, t, f"{start:.2f}", f"{t_old / t:.1f}x") for label, (t, start) in rows]
+    out.append(
+        ("generated core ipanema2_tension_batch, in-process", core, "-", f"{t_old / core:.0f}x")
+    )
+    return out
+
+
 def main() -> None:
+    if len(sys.argv) == 4 and sys.argv[1] == "--old-command":
+        old_command(sys.argv[2], sys.argv[3])
+        return
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--poses", type=int, default=10000)
     parser.add_argument("--reference-poses", type=int, default=300)
     parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--command-poses", type=int, default=40000)
+    parser.add_argument("--only-command", action="store_true")
     args = parser.parse_args()
-    robots = [load_robot("ipanema2"), ring_robot(12), ring_robot(16)]
+    os.environ.setdefault("PYTHONPATH", str(Path(__file__).resolve().parents[1]))
     table = []
     with tempfile.TemporaryDirectory() as tmp:
-        for spec in robots:
-            table += bench(spec, args.poses, args.reference_poses, args.repeat, Path(tmp))
+        command = command_rows(args.command_poses, 3, Path(tmp))
+        if not args.only_command:
+            for spec in [load_robot("ipanema2"), ring_robot(12), ring_robot(16)]:
+                table += bench(spec, args.poses, args.reference_poses, args.repeat, Path(tmp))
+    if table:
+        print(
+            f"\nTension distribution, midpoint objective, microseconds per pose "
+            f"(batch {args.poses}, reference on {args.reference_poses}); ratio = reference / "
+            "method\n"
+        )
+        print("| robot | m | method | us/pose | ratio |\n|---|---|---|---|---|")
+        for name, m, label, t, ratio in table:
+            print(f"| {name} | {m} | {label} | {1e6 * t:.2f} | {ratio} |")
     print(
-        f"\nTension distribution, midpoint objective, microseconds per pose "
-        f"(batch {args.poses}, reference on {args.reference_poses}); ratio = reference / method\n"
+        f"\n`cdpr-sym tension ipanema2 --trajectory` end to end, {args.command_poses} poses, "
+        "microseconds per pose after start-up; ratio = previous path / path\n"
     )
-    print("| robot | m | method | us/pose | ratio |\n|---|---|---|---|---|")
-    for name, m, label, t, ratio in table:
-        print(f"| {name} | {m} | {label} | {1e6 * t:.2f} | {ratio} |")
+    print("| path | us/pose | start-up [s] | ratio |\n|---|---|---|---|")
+    for label, t, start, ratio in command:
+        print(f"| {label} | {1e6 * t:.2f} | {start} | {ratio} |")
 
 
 if __name__ == "__main__":

@@ -61,8 +61,8 @@ def test_codegen_writes_everything_then_hits_the_cache(
     assert "warning" not in err
     assert first["files"] == FILES and sorted(os.listdir(tmp_path / "a")) == FILES
     assert first["compiled"] is True and first["library"] == "libipanema1.so"
-    assert first["functions"]["rbf"] == "ipanema1_rbf" and len(first["functions"]) == 11
-    assert first["functions"]["tension"] == "ipanema1_tension"
+    assert first["functions"]["rbf"] == "ipanema1_rbf" and len(first["functions"]) == 10
+    assert "tension" not in first["functions"]  # only with --tension (issue 12)
     assert first["compiler_warnings"] == ""
     assert first["digest"] == load_robot("ipanema1").digest()
     status, second, err = codegen(capsys, "ipanema1", "--out", str(tmp_path / "b"), "--json")
@@ -177,6 +177,30 @@ def test_no_compile(capsys: pytest.CaptureFixture, tmp_path: Path) -> None:
     assert manifest["compiler"] is None and manifest["files"]["library"] is None
     with pytest.raises(InputError, match="--no-compile"):
         load(out)
+
+
+def test_tension_only_when_asked(capsys: pytest.CaptureFixture, tmp_path: Path) -> None:
+    """--tension adds <name>_tension (C, header, manifest); the model alone is the default, and
+    its sources are the same but for that function (issue 12: compile time)."""
+    plain, with_tension = tmp_path / "plain", tmp_path / "tension"
+    status, doc, err = codegen(capsys, "ipanema1", "--out", str(plain), "--no-compile", "--json")
+    assert status == 0, err
+    argv = ["ipanema1", "--out", str(with_tension), "--no-compile", "--tension", "--json"]
+    status, doc_t, err = codegen(capsys, *argv)
+    assert status == 0, err
+    assert set(doc_t["functions"]) - set(doc["functions"]) == {"tension"}
+    assert doc_t["functions"]["tension"] == "ipanema1_tension"
+    header, header_t = ((f / "ipanema1.h").read_text() for f in (plain, with_tension))
+    assert "ipanema1_tension" in header_t and "ipanema1_tension" not in header
+    manifest = json.loads((with_tension / "manifest.json").read_text())
+    assert [p["name"] for p in manifest["functions"]["tension"]["outputs"]] == [
+        "f",
+        "status",
+        "residual",
+        "active",
+    ]
+    size, size_t = ((f / "ipanema1.c").stat().st_size for f in (plain, with_tension))
+    assert size_t > 2 * size  # the solver's unrolled steps are most of the code
 
 
 @pytest.mark.parametrize(

@@ -91,25 +91,16 @@ def test_symbolic_singular_and_limits() -> None:
 @pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
 @pytest.mark.parametrize("name", ["ipanema2", "cogiro"])
 def test_compiled_through_codegen_equals_numpy(name: str, tmp_path, monkeypatch) -> None:  # noqa: ANN001
-    import importlib
-
+    """build(..., tension=True) (codegen --tension) adds <name>_tension to lib<name>.so; the
+    default leaves it out (issue 12: compile time)."""
     from cdpr_sym.codegen import build, load, registry
 
-    original = registry.generated_functions
-
-    def with_tension(model, *args, **kwargs):  # noqa: ANN001, ANN002, ANN003, ANN202
-        functions = original(model, *args, **kwargs)
-        if "tension" not in functions:
-            functions["tension"] = tension_function(model, name=f"{model.spec.name}_tension")
-        return functions
-
-    build_impl = importlib.import_module("cdpr_sym.codegen.build")  # the module, not build()
-    monkeypatch.setattr(build_impl, "generated_functions", with_tension)
     monkeypatch.setenv("CDPR_SYM_CACHE", str(tmp_path / "cache"))
     spec = load_robot(name)
     model = CdprModel(spec)
     out = tmp_path / "gen"
-    build(model, out)
+    assert "tension" not in registry.generated_functions(model)
+    build(model, out, tension=True)
     assert f"{name}_tension" in (out / f"{name}.h").read_text()
     lib = load(out, spec=spec)
     n = 2000

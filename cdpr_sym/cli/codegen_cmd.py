@@ -21,7 +21,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         description=(
             "Write into DIR the CasADi-generated C code of the robot's model (<name>.c, "
             "<name>.h: lengths, unit vectors, Jacobian, wrench matrix, M, C, C q', G, forward "
-            "dynamics and the RBF network, dense and column-major), lib<name>.so built with the "
+            "dynamics and the RBF network, dense and column-major; with --tension also the "
+            "tension solver <name>_tension), lib<name>.so built with the "
             "system C compiler, manifest.json and example.c. Files are written to a temporary "
             "folder and moved into place; an unchanged robot reuses the compiled library from "
             "the cache ($CDPR_SYM_CACHE, default ~/.cache/cdpr-sym; 'off' disables it)."
@@ -34,6 +35,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--no-compile",
         action="store_true",
         help="write the sources, manifest and example only (no compiler needed)",
+    )
+    p.add_argument(
+        "--tension",
+        action="store_true",
+        help="also generate <name>_tension, the tension solver (midpoint objective, fixed "
+        "number of active-set steps): most of the C code, about twice the compile time",
     )
     p.add_argument("--cc", metavar="CC", default=None, help="C compiler (default: $CC, else cc)")
     p.add_argument(
@@ -124,6 +131,7 @@ def run(args: argparse.Namespace) -> int:
             rbf_inputs=args.rbf_inputs,
             rbf_neurons=args.rbf_neurons,
             progress=progress,
+            tension=args.tension,
         )
     finally:
         progress.close()

@@ -29,7 +29,10 @@ symbol                         inputs                                         ou
 ``<name>_tension`` is the fast tension solver (:mod:`cdpr_sym.tension.symbolic`): the dual
 active-set method for the midpoint objective with a fixed number of steps, status 0 optimal,
 1 infeasible, 2 singular, -1 not converged (f is zero unless optimal: read status first; the
-codes are described in :mod:`cdpr_sym.tension.symbolic`).
+codes are described in :mod:`cdpr_sym.tension.symbolic`). It is generated only when asked
+(``build(..., tension=True)``, ``cdpr-sym codegen --tension``): its unrolled steps are most
+of the C code and took half to two thirds of the compile. (``cdpr-sym tension`` does not need
+it: its C solver is a library of its own, :mod:`cdpr_sym.tension.csolver`.)
 
 Every symbol ``f`` also has ``f_batch(n, arg, res)`` (n points in one call) and the library has
 ``<name>_robot_digest()``.
@@ -38,9 +41,10 @@ Adding a generated function (the hook)
 --------------------------------------
 The list above is ONE registry, :func:`cdpr_sym.codegen.registry.generated_functions`, a dict
 ``suffix -> casadi.Function``. A new generated function is one entry there, as the tension
-solver's is::
+solver's is (behind its option)::
 
-    functions["tension"] = tension_function(model, name=f"{name}_tension")
+    if tension:
+        functions["tension"] = tension_function(model, name=f"{name}_tension")
 
 where ``tension_function`` returns a ``casadi.Function`` (SX or MX) named ``<name>_tension``
 with named inputs and dense outputs. The C sources, the header, the batch wrapper, the manifest,

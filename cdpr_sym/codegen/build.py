@@ -172,13 +172,14 @@ def generate_folder(
     rbf_neurons: int,
     progress: Progress,
     seconds: dict[str, float],
+    tension: bool = False,
 ) -> BuildResult:
     """Write a complete codegen folder into the existing empty ``folder``: sources, manifest,
     and (``compile``) the library, from the cache when it has it. Raises CompilerError with the
     sources left in ``folder``."""
     progress("generating C")
     start = time.perf_counter()
-    functions = generated_functions(model, rbf_inputs, rbf_neurons)
+    functions = generated_functions(model, rbf_inputs, rbf_neurons, tension=tension)
     check_functions(spec.name, functions)
     sources = write_sources(spec, functions, folder)
     files: dict[str, str | None] = {
@@ -254,6 +255,7 @@ def build(
     rbf_inputs: int = DEFAULT_INPUTS,
     rbf_neurons: int = DEFAULT_NEURONS,
     progress: Progress | None = None,
+    tension: bool = False,
 ) -> BuildResult:
     """Generate the C code of a robot into the folder ``out`` (``cdpr-sym codegen``).
 
@@ -275,6 +277,9 @@ def build(
         Size of the generated RBF network (eqs 30-42).
     progress : callable, optional
         Called with a short description when a stage starts.
+    tension : bool
+        Also generate ``<name>_tension``, the tension solver
+        (:func:`~cdpr_sym.codegen.registry.generated_functions`); off by default.
 
     Raises
     ------
@@ -317,6 +322,7 @@ def build(
             rbf_neurons=rbf_neurons,
             progress=report,
             seconds=seconds,
+            tension=tension,
         )
     except CompilerError as exc:
         if any(tmp.iterdir()):
@@ -345,6 +351,7 @@ def compile_model(
     opt: str = DEFAULT_OPT,
     rbf_inputs: int = DEFAULT_INPUTS,
     rbf_neurons: int = DEFAULT_NEURONS,
+    tension: bool = False,
 ) -> CompiledModel:
     """The compiled functions of a robot, built in (or taken from) the compile cache.
 
@@ -356,7 +363,7 @@ def compile_model(
     ----------
     robot : RobotSpec or CdprModel
         The robot.
-    cc, opt, rbf_inputs, rbf_neurons
+    cc, opt, rbf_inputs, rbf_neurons, tension
         As for :func:`build`.
 
     Returns
@@ -381,6 +388,7 @@ def compile_model(
             rbf_neurons=rbf_neurons,
             progress=lambda _msg: None,
             seconds={},
+            tension=tension,
         )
         if result.cache_entry is not None:
             return load(result.cache_entry, spec)

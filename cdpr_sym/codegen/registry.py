@@ -67,6 +67,8 @@ def generated_functions(
     model: CdprModel,
     rbf_inputs: int = DEFAULT_INPUTS,
     rbf_neurons: int = DEFAULT_NEURONS,
+    *,
+    tension: bool = False,
 ) -> dict[str, ca.Function]:
     """The functions to generate for one robot, keyed by C-symbol suffix.
 
@@ -76,6 +78,11 @@ def generated_functions(
         The robot's symbolic model.
     rbf_inputs, rbf_neurons : int
         Size n and l of the generated RBF network (eqs 30-42; the paper's 2 and 7).
+    tension : bool
+        Also ``<name>_tension``, the tension solver as a CasADi Function
+        (:func:`cdpr_sym.tension.symbolic.tension_function`). Off by default: its unrolled
+        active-set steps are most of the C code, and compiling them took half to two thirds of
+        the compile (2.7 s of it at m = 8). ``cdpr-sym codegen --tension`` asks for it.
 
     Returns
     -------
@@ -89,7 +96,8 @@ def generated_functions(
         suffix: renamed(model.functions[suffix], f"{name}_{suffix}") for suffix in MODEL_FUNCTIONS
     }
     functions["rbf"] = rbf_function(rbf_inputs, rbf_neurons, name=f"{name}_rbf")
-    functions["tension"] = tension_function(model, name=f"{name}_tension")
+    if tension:
+        functions["tension"] = tension_function(model, name=f"{name}_tension")
     return functions
 
 

@@ -233,9 +233,9 @@ def _read_csv_fast(path: Path, raw: bytes) -> Trajectory | None:
         return None
     n = table.num_rows
     if n == 0 or body.count(b"\n") + (0 if body.endswith(b"\n") else 1) != n + 1:
-        return None
-    if body.count(b"\r") != body.count(b"\r\n"):
-        return None  # lone carriage returns: let the csv module decide
+        return None  # blank lines, quoted line breaks: let the csv module decide
+    if b"\r" in body and body.count(b"\r") != body.count(b"\r\n"):
+        return None  # lone carriage returns
     data = np.column_stack([table.column(i).to_numpy() for i in range(len(header))])
     if first_bad_value(header, data) is not None:
         return None
