@@ -59,15 +59,17 @@ def cache_dir(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
 def built(
     request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory, cache_dir: Path
 ) -> Built:
-    """One robot generated and compiled (once per module) and loaded back."""
+    """One robot generated and compiled (once per module) and loaded back; IPAnema 1 with the
+    tension solver (codegen --tension), the others without (the default)."""
     spec = spec_of(request.param)
     model = CdprModel(spec)
     out = tmp_path_factory.mktemp(f"gen-{spec.name}") / "out"
-    result = build(model, out)
+    tension = request.param == "ipanema1"
+    result = build(model, out, tension=tension)
     assert result.compiled and not result.cache_hit
-    return Built(
-        spec, model, generated_functions(model), out, result.warnings, load(out, spec=spec)
-    )
+    assert ("tension" in result.functions) == tension
+    functions = generated_functions(model, tension=tension)
+    return Built(spec, model, functions, out, result.warnings, load(out, spec=spec))
 
 
 def random_inputs(
@@ -279,6 +281,8 @@ def test_manifest_contract(built: Built) -> None:
             [("f", [m, 1]), ("status", [1, 1]), ("residual", [1, 1]), ("active", [m, 1])],
         ),
     }
+    if "tension" not in built.functions:  # generated only when asked
+        del table["tension"]
     assert list(manifest["functions"]) == list(table)
     for suffix, (ins, outs) in table.items():
         entry = manifest["functions"][suffix]
