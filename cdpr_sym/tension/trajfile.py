@@ -258,9 +258,9 @@ def _table(t: np.ndarray, result: TensionResult):  # noqa: ANN202 - a pyarrow.Ta
     import pyarrow as pa
 
     m = result.tensions.shape[1]
-    status = pa.DictionaryArray.from_arrays(
-        pa.array(result.status.astype(np.int32)), pa.array(list(STATUS_NAMES))
-    ).cast(pa.string())
+    # (names picked in numpy: a dictionary cast would import pyarrow.compute, 0.2 s)
+    names = np.asarray(STATUS_NAMES, dtype=object)
+    status = pa.array(names[np.asarray(result.status, dtype=np.intp)], type=pa.string())
     columns = {"t": np.asarray(t, dtype=float), "status": status}
     columns |= {f"f{i + 1}": np.ascontiguousarray(result.tensions[:, i]) for i in range(m)}
     columns["residual"] = np.asarray(result.residual, dtype=float)
