@@ -199,14 +199,16 @@ def _read_out(path: Path) -> tuple[np.ndarray, np.ndarray]:
     return np.array([r[1] for r in rows]), np.array([[float(v) for v in r[2:-1]] for r in rows])
 
 
-def command_rows(n: int, repeat: int, folder: Path) -> list[tuple]:
-    """End-to-end rows of ``tension --trajectory`` (see the module docstring)."""
+def command_rows(n: int, repeat: int, folder: Path) -> tuple[int, list[tuple]]:
+    """End-to-end rows of ``tension --trajectory`` (see the module docstring) and the number of
+    poses."""
     from cdpr_sym import motion
     from cdpr_sym.tension.trajectory import read_csv
 
     spec = load_robot("ipanema2")
     rate = 1000.0
     move = motion.figure_eight(spec.home, width=1.0, height=0.5, duration=(n - 1) / rate, rate=rate)
+    n = move.t.size  # the limits may lengthen the motion
     big, one = folder / "in.csv", folder / "one.csv"
     motion.write(move, str(big))
     motion.write(move, str(folder / "in.parquet"))
@@ -252,9 +254,19 @@ def command_rows(n: int, repeat: int, folder: Path) -> list[tuple]:
         full = _wall(argv(key, src, dst), repeat)
         start = _wall(argv(key, small, "s-" + dst), repeat)
         per_pose[key] = ((full - start) / (n - 1), start)
+    from cdpr_sym.tension.trajectory import solve_trajectory, write_tensions
+
     traj = read_csv(big)
     ctension = CTension(spec)
     core = best_time(lambda: ctension.solve(traj.q, traj.qd, traj.qdd, None, "midpoint"), 5) / n
+    solver = TensionSolver(spec, method="auto")
+    solved = solve_trajectory(solver, traj.t, traj.q, traj.qd, traj.qdd)
+    parts = {
+        "read": best_time(lambda: read_csv(big), 5) / n,
+        "solve": best_time(lambda: solve_trajectory(solver, traj.t, traj.q, traj.qd, traj.qdd), 5)
+        / n,
+        "write": best_time(lambda: write_tensions(folder / "w.csv", traj.t, solved.result), 5) / n,
+    }
     t_old = per_pose["old"][0]
     rows = [
         ("previous path (csv + float, numpy solver, repr)", per_pose["old"]),
@@ -266,7 +278,13 @@ def command_rows(n: int, repeat: int, folder: Path) -> list[tuple]:
     out.append(
         ("generated core ipanema2_tension_batch, in-process", core, "-", f"{t_old / core:.0f}x")
     )
-    return out
+    for key, label in (
+        ("read", "in-process part: read_csv (pyarrow + numpy checks)"),
+        ("solve", "in-process part: solve_trajectory, method c (with the acceptance test)"),
+        ("write", "in-process part: write_tensions (pyarrow CSV)"),
+    ):
+        out.append((label, parts[key], "-", "-"))
+    return n, out
 
 
 def main() -> None:
@@ -283,7 +301,7 @@ def main() -> None:
     os.environ.setdefault("PYTHONPATH", str(Path(__file__).resolve().parents[1]))
     table = []
     with tempfile.TemporaryDirectory() as tmp:
-        command = command_rows(args.command_poses, 3, Path(tmp))
+        poses, command = command_rows(args.command_poses, 5, Path(tmp))
         if not args.only_command:
             for spec in [load_robot("ipanema2"), ring_robot(12), ring_robot(16)]:
                 table += bench(spec, args.poses, args.reference_poses, args.repeat, Path(tmp))
@@ -297,7 +315,7 @@ def main() -> None:
         for name, m, label, t, ratio in table:
             print(f"| {name} | {m} | {label} | {1e6 * t:.2f} | {ratio} |")
     print(
-        f"\n`cdpr-sym tension ipanema2 --trajectory` end to end, {args.command_poses} poses, "
+        f"\n`cdpr-sym tension ipanema2 --trajectory` end to end, {poses} poses, "
         "microseconds per pose after start-up; ratio = previous path / path\n"
     )
     print("| path | us/pose | start-up [s] | ratio |\n|---|---|---|---|")

@@ -181,18 +181,31 @@ def read_csv(path: str | Path) -> Trajectory:
     from cdpr_sym.tension.csvcheck import count_lines, read_checked
 
     path = Path(path)
-    check_memory(count_lines(path) * BYTES_PER_LINE, f"reading the trajectory {path}")
-    raw = _regular_bytes(path)
+    what = f"reading the trajectory {path}"
+    raw = _regular_bytes(path, _READ_WHOLE)
+    if raw is None:  # large, not a regular file, or unreadable: counted in blocks
+        check_memory(count_lines(path) * BYTES_PER_LINE, what)
+        raw = _regular_bytes(path)
+    else:  # the memory guard of the checking reader, which may be needed
+        check_memory((raw.count(b"\n") + 1) * BYTES_PER_LINE, what)
     fast = None if raw is None else _read_csv_fast(path, raw)
     return fast if fast is not None else read_checked(path)
 
 
-def _regular_bytes(path: Path) -> bytes | None:
-    """The bytes of a regular file, or None (not one, or unreadable: the checking reader then
-    names the error)."""
+#: Files up to this size are read whole before their lines are counted (the memory check of
+#: the checking reader is for lines x BYTES_PER_LINE, far more than the file's own bytes).
+_READ_WHOLE = 1 << 28
+
+
+def _regular_bytes(path: Path, limit: int | None = None) -> bytes | None:
+    """The bytes of a regular file, or None: not one, unreadable (the checking reader then
+    names the error), or larger than ``limit`` bytes."""
     try:
         with path.open("rb") as handle:
-            if not stat.S_ISREG(os.fstat(handle.fileno()).st_mode):
+            st = os.fstat(handle.fileno())
+            if not stat.S_ISREG(st.st_mode):
+                return None
+            if limit is not None and st.st_size > limit:
                 return None
             return handle.read()
     except OSError:
