@@ -386,8 +386,9 @@ class TensionSolver:
         accepted = np.zeros(n, dtype=bool)
         good = np.flatnonzero(status == OPTIMAL)
         if good.size:
+            sel = slice(None) if good.size == n else good  # no copy of W when all are good
             fc, ok, _ = check_solution(
-                w_mat[good], w_c[good], f[good], self.spec.fmin, self.spec.fmax, self.floor
+                w_mat[sel], w_c[sel], f[sel], self.spec.fmin, self.spec.fmax, self.floor
             )
             f[good] = fc
             redo[good[~ok]] = True
