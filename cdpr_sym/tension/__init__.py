@@ -11,7 +11,9 @@
   for the codegen package.
 * :mod:`~cdpr_sym.tension.solver`: :class:`TensionSolver`, the one entry point.
 * :mod:`~cdpr_sym.tension.structure`: rank, kernel basis, wrench closure for any m.
-* :mod:`~cdpr_sym.tension.trajectory`: trajectories, CSV in and out.
+* :mod:`~cdpr_sym.tension.trajectory`: tensions along a trajectory, derivatives from samples.
+* :mod:`~cdpr_sym.tension.trajfile`: trajectory files, CSV or Parquet in and out (pyarrow);
+  :mod:`~cdpr_sym.tension.csvcheck`: the cell-by-cell CSV reader that names line and column.
 * :mod:`~cdpr_sym.tension.workspace`: wrench-feasible and wrench-closure workspaces.
 """
 
