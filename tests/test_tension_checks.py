@@ -363,3 +363,20 @@ def test_generated_solvers_do_not_answer_badly_scaled_limits(tmp_path: Path) -> 
     assert float(status) == -1
     status_c, f, _, _, _ = CTension(spec).solve(spec.home[None], None, None, None)
     assert status_c[0] == -1 and np.all(np.isnan(f))
+
+
+def test_row_norms_plain_and_scaled_agree() -> None:
+    """The acceptance test's row norm: the plain sum of squares inside double range, the
+    scaled form outside (tiny, huge, zero, inf and NaN rows), equal to 1 ulp-level accuracy."""
+    from cdpr_sym.tension.acceptance import _norm, _scaled_norm
+
+    rng = np.random.default_rng(4)
+    v = rng.normal(0, 1, (400, 6)) * 10.0 ** rng.integers(-300, 300, (400, 1))
+    v[0], v[1, 0], v[2, 3], v[3] = 0.0, np.inf, np.nan, 1e200
+    a, b = _norm(v), _scaled_norm(v)
+    np.testing.assert_array_equal(np.isnan(a), np.isnan(b))
+    ok = np.isfinite(b) & (b > 0)
+    np.testing.assert_allclose(a[ok], b[ok], rtol=1e-15)
+    assert a[0] == 0 and a[1] == np.inf and a[3] == pytest.approx(1e200 * np.sqrt(6))
+    exact = np.sqrt(np.sum((v[ok] / b[ok, None]) ** 2, axis=1)) * b[ok]  # unit-scale sum
+    np.testing.assert_allclose(a[ok], exact, rtol=1e-15)

@@ -176,9 +176,20 @@ def check_solution(
 
 
 def _norm(v: np.ndarray) -> np.ndarray:
-    """Row 2-norms without overflow or underflow of the squares."""
+    """Row 2-norms without overflow or underflow of the squares: the plain sum of squares where
+    it is safely inside double range, the scaled form (:func:`_scaled_norm`) elsewhere."""
     v = np.asarray(v, dtype=float)
-    with np.errstate(invalid="ignore"):
+    with np.errstate(over="ignore", under="ignore", invalid="ignore"):
+        out = np.sqrt(np.einsum("...i,...i->...", v, v))
+        safe = (out > 1e-140) & (out < 1e140)  # no square can have over- or underflowed
+    if np.all(safe):
+        return out
+    return np.where(safe, out, _scaled_norm(v))
+
+
+def _scaled_norm(v: np.ndarray) -> np.ndarray:
+    """Row 2-norms, each row scaled by its largest magnitude first."""
+    with np.errstate(invalid="ignore", over="ignore"):
         big = np.max(np.abs(v), axis=-1, initial=0.0)
         safe = np.where((big > 0) & np.isfinite(big), big, 1.0)
         out = safe * np.sqrt(np.sum((v / safe[..., None]) ** 2, axis=-1))
