@@ -251,8 +251,12 @@ def command_rows(n: int, repeat: int, folder: Path) -> tuple[int, list[tuple]]:
     # -- timing -----------------------------------------------------------------------------
     per_pose = {}
     for key, (_, src, small, dst, _) in paths.items():
-        full = _wall(argv(key, src, dst), repeat)
-        start = _wall(argv(key, small, "s-" + dst), repeat)
+        # the whole file and its first sample alternately (the load drifts), best of each
+        pairs = [
+            (_wall(argv(key, src, dst), 1), _wall(argv(key, small, "s-" + dst), 1))
+            for _ in range(repeat)
+        ]
+        full, start = min(p[0] for p in pairs), min(p[1] for p in pairs)
         per_pose[key] = ((full - start) / (n - 1), start)
     from cdpr_sym.tension.trajectory import solve_trajectory, write_tensions
 
@@ -301,7 +305,7 @@ def main() -> None:
     os.environ.setdefault("PYTHONPATH", str(Path(__file__).resolve().parents[1]))
     table = []
     with tempfile.TemporaryDirectory() as tmp:
-        poses, command = command_rows(args.command_poses, 5, Path(tmp))
+        poses, command = command_rows(args.command_poses, 7, Path(tmp))
         if not args.only_command:
             for spec in [load_robot("ipanema2"), ring_robot(12), ring_robot(16)]:
                 table += bench(spec, args.poses, args.reference_poses, args.repeat, Path(tmp))
