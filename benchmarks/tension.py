@@ -176,14 +176,18 @@ def old_command(src: str, dst: str) -> None:
             )
 
 
-def _wall(argv: list[str], repeat: int) -> float:
-    """Best wall time of a subprocess [s] (it must succeed)."""
-    best = float("inf")
-    for _ in range(repeat):
-        start = time.perf_counter()
-        subprocess.run(argv, check=True, capture_output=True)
-        best = min(best, time.perf_counter() - start)
-    return best
+def _wall(argv: list[str]) -> tuple[float, float]:
+    """Wall time and CPU time (user + sys) of a subprocess [s] (it must succeed). The CPU time
+    is less sensitive to other jobs on the machine than the wall time."""
+    import resource
+
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    start = time.perf_counter()
+    subprocess.run(argv, check=True, capture_output=True)
+    wall = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime
+    return wall, cpu
 
 
 def _read_out(path: Path) -> tuple[np.ndarray, np.ndarray]:
@@ -253,11 +257,11 @@ def command_rows(n: int, repeat: int, folder: Path) -> tuple[int, list[tuple]]:
     for key, (_, src, small, dst, _) in paths.items():
         # the whole file and its first sample alternately (the load drifts), best of each
         pairs = [
-            (_wall(argv(key, src, dst), 1), _wall(argv(key, small, "s-" + dst), 1))
-            for _ in range(repeat)
+            (_wall(argv(key, src, dst)), _wall(argv(key, small, "s-" + dst))) for _ in range(repeat)
         ]
-        full, start = min(p[0] for p in pairs), min(p[1] for p in pairs)
-        per_pose[key] = ((full - start) / (n - 1), start)
+        full, start = min(p[0][0] for p in pairs), min(p[1][0] for p in pairs)
+        cpu = min(p[0][1] for p in pairs) - min(p[1][1] for p in pairs)
+        per_pose[key] = ((full - start) / (n - 1), start, cpu / (n - 1))
     from cdpr_sym.tension.trajectory import solve_trajectory, write_tensions
 
     traj = read_csv(big)
@@ -278,16 +282,27 @@ def command_rows(n: int, repeat: int, folder: Path) -> tuple[int, list[tuple]]:
         ("same, --method fast", per_pose["fast"]),
         ("same, in.parquet --out out.parquet", per_pose["parquet"]),
     ]
-    out = [(label, t, f"{start:.2f}", f"{t_old / t:.1f}x") for label, (t, start) in rows]
+    cpu_old = per_pose["old"][2]
+    out = [
+        (label, t, f"{1e6 * cpu:.2f}", f"{start:.2f}", f"{t_old / t:.1f}x", f"{cpu_old / cpu:.1f}x")
+        for label, (t, start, cpu) in rows
+    ]
     out.append(
-        ("generated core ipanema2_tension_batch, in-process", core, "-", f"{t_old / core:.0f}x")
+        (
+            "generated core ipanema2_tension_batch, in-process",
+            core,
+            "-",
+            "-",
+            f"{t_old / core:.0f}x",
+            "-",
+        )
     )
     for key, label in (
         ("read", "in-process part: read_csv (pyarrow + numpy checks)"),
         ("solve", "in-process part: solve_trajectory, method c (with the acceptance test)"),
         ("write", "in-process part: write_tensions (pyarrow CSV)"),
     ):
-        out.append((label, parts[key], "-", "-"))
+        out.append((label, parts[key], "-", "-", "-", "-"))
     return n, out
 
 
@@ -320,11 +335,15 @@ def main() -> None:
             print(f"| {name} | {m} | {label} | {1e6 * t:.2f} | {ratio} |")
     print(
         f"\n`cdpr-sym tension ipanema2 --trajectory` end to end, {poses} poses, "
-        "microseconds per pose after start-up; ratio = previous path / path\n"
+        "microseconds per pose after start-up (wall, and CPU of the process); ratio = previous "
+        "path / path\n"
     )
-    print("| path | us/pose | start-up [s] | ratio |\n|---|---|---|---|")
-    for label, t, start, ratio in command:
-        print(f"| {label} | {1e6 * t:.2f} | {start} | {ratio} |")
+    print(
+        "| path | us/pose (wall) | us/pose (CPU) | start-up [s] | ratio (wall) | ratio (CPU) |\n"
+        "|---|---|---|---|---|---|"
+    )
+    for label, t, cpu, start, ratio, ratio_cpu in command:
+        print(f"| {label} | {1e6 * t:.2f} | {cpu} | {start} | {ratio} | {ratio_cpu} |")
 
 
 if __name__ == "__main__":
