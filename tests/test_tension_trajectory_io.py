@@ -285,3 +285,23 @@ def test_derivatives_of_a_parquet_trajectory_name_the_file(
         capsys, "tension", "ipanema1", "--trajectory", str(src), "--out", str(tmp_path / "o.csv")
     )
     assert status == 2 and str(src) in err and "q' computed from the samples" in err
+
+
+def test_auto_falls_back_to_fast_without_a_working_compiler(
+    capsys: pytest.CaptureFixture, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """--method auto: fast when no compiler is on the PATH, and when the compiler fails (an
+    empty cache, CC=false); --method c then says why (exit 2)."""
+    monkeypatch.setenv("CDPR_SYM_CACHE", str(tmp_path / "cache"))
+    expected = TensionSolver("ipanema1", method="fast").solve(STATE, RATES, ACC)
+    argv = ["tension", "ipanema1", "--q", *map(str, STATE), "--qd", *map(str, RATES)]
+    argv += ["--qdd", *map(str, ACC), "--json"]
+    for cc in ("no-such-cc", "false"):
+        monkeypatch.setenv("CC", cc)
+        status, out, err = run(capsys, *argv)
+        assert status == 0, err
+        doc = json.loads(out)
+        assert doc["method"] == "fast"
+        np.testing.assert_array_equal(doc["tensions"], expected.tensions)
+    status, _, err = run(capsys, *argv, "--method", "c")
+    assert status == 2 and "C compiler" in err and err.count("\n") == 1, err
