@@ -188,6 +188,7 @@ ODD_FILES = [
     HEADER + "\n0,0,0,1,0,0,0\n0.1,0,0,1,0,0,0\n",  # two samples
     HEADER + ",xd,yd,zd,thetad,phid,psid,xdd,ydd,zdd,thetadd,phidd,psidd\n" + "0," * 18 + "0\n",
     "\ufeff" + HEADER + "\n0,1e-300,0,1,0,0,0\n1e-5,1.5e-7,0,1,0,0,0\n2,-0,0,1,0,0,0\n",  # BOM
+    "psi,z,t,y,x,phi,theta\r\n0.1,1,0,0.2,0.3,0,0\r\n0.1,1,1,0.2,0.3,0,0\r\n0,1,2,0,0,0,0\r\n",
 ]
 
 
@@ -218,6 +219,9 @@ def test_fast_csv_reader_reads_round_trip_floats_exactly(tmp_path: Path) -> None
         HEADER + "\n" + "".join(",".join(repr(float(v)) for v in row) + "\n" for row in data)
     )
     traj = read_csv(path)
+    from cdpr_sym.tension import trajfile
+
+    assert trajfile._read_csv_fast(path, path.read_bytes()) is not None  # the fast path took it
     np.testing.assert_array_equal(traj.t, data[:, 0])
     np.testing.assert_array_equal(traj.q, data[:, 1:])
     np.testing.assert_array_equal(traj.lines, np.arange(2, 302))
