@@ -100,9 +100,9 @@ def test_scale_limit_is_where_double_precision_ends(tmp_path: Path) -> None:
     res = TensionSolver(ok).solve(ok.home)
     assert res.status_name(0) == "optimal"
     w_mat = wrench_matrices(ok, ok.home)[0]
-    f = res.tensions[0]
+    f = res.tensions
     assert np.all(f >= ok.fmin) and np.all(f <= ok.fmax)
-    assert np.linalg.norm(w_mat @ f - res.wrench[0]) <= RES_RTOL * weight
+    assert np.linalg.norm(w_mat @ f - res.wrench) <= RES_RTOL * weight
     bad = robot_file(tmp_path, "ipanema1", fmax=repr(1.1 * problem.SCALE_LIMIT * weight))
     with pytest.raises(InputError, match="limits.fmax"):
         TensionSolver(load_robot(bad))
@@ -323,7 +323,7 @@ def test_non_finite_wrench_is_named(capsys: pytest.CaptureFixture) -> None:
     # rates of 1e200 rad/s overflow C q' to inf: the library names the wrench as not finite
     solver = TensionSolver("ipanema1")
     res = solver.solve(solver.spec.home, [0, 0, 0, 1e200, 1e200, 0], np.zeros(6))
-    assert res.status[0] != OPTIMAL
+    assert res.status != OPTIMAL
     reason = res.reason(0)
     assert "w_c" in reason and "not finite" in reason and "rank" not in reason
     # the command line refuses such rates before computing (exit 2, the argument named)
@@ -363,3 +363,20 @@ def test_generated_solvers_do_not_answer_badly_scaled_limits(tmp_path: Path) -> 
     assert float(status) == -1
     status_c, f, _, _, _ = CTension(spec).solve(spec.home[None], None, None, None)
     assert status_c[0] == -1 and np.all(np.isnan(f))
+
+
+def test_row_norms_plain_and_scaled_agree() -> None:
+    """The acceptance test's row norm: the plain sum of squares inside double range, the
+    scaled form outside (tiny, huge, zero, inf and NaN rows), equal to 1 ulp-level accuracy."""
+    from cdpr_sym.tension.acceptance import _norm, _scaled_norm
+
+    rng = np.random.default_rng(4)
+    v = rng.normal(0, 1, (400, 6)) * 10.0 ** rng.integers(-300, 300, (400, 1))
+    v[0], v[1, 0], v[2, 3], v[3] = 0.0, np.inf, np.nan, 1e200
+    a, b = _norm(v), _scaled_norm(v)
+    np.testing.assert_array_equal(np.isnan(a), np.isnan(b))
+    ok = np.isfinite(b) & (b > 0)
+    np.testing.assert_allclose(a[ok], b[ok], rtol=1e-15)
+    assert a[0] == 0 and a[1] == np.inf and a[3] == pytest.approx(1e200 * np.sqrt(6))
+    exact = np.sqrt(np.sum((v[ok] / b[ok, None]) ** 2, axis=1)) * b[ok]  # unit-scale sum
+    np.testing.assert_allclose(a[ok], exact, rtol=1e-15)

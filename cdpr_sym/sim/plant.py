@@ -246,5 +246,5 @@ def _home_tensions(spec) -> np.ndarray:
 
     res = TensionSolver(spec).solve(spec.home)
     if res.status_name(0) == "optimal":
-        return np.asarray(res.tensions[0], dtype=float)
+        return np.asarray(res.tensions, dtype=float)
     return 0.5 * (spec.fmin + spec.fmax)

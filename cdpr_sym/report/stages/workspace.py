@@ -93,7 +93,7 @@ def workspace_stage(ctx: StageContext, section: Section) -> None:
         )
     )
     if feasible:
-        f = res.tensions[0]
+        f = res.tensions
         section.blocks.append(
             Table(
                 ["cable"] + [str(i + 1) for i in range(spec.num_cables)],
