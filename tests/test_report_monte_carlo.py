@@ -9,7 +9,7 @@ import pytest
 
 from cdpr_sym import load_robot
 from cdpr_sym.report.document import Section
-from cdpr_sym.report.settings import ReportSettings
+from cdpr_sym.report.settings import McStudy, ReportSettings
 from cdpr_sym.report.stages.base import StageContext
 from cdpr_sym.report.stages.monte_carlo import monte_carlo_stage, study_text
 
@@ -26,6 +26,7 @@ def _rows(folder):
 
 DRAWS = 4
 CONTROLLERS = ("rnac", "pid-ff", "ctc")
+STUDY = McStudy("step-z", 0.4, "paper", CONTROLLERS)
 
 
 @pytest.fixture(scope="module")
@@ -33,8 +34,7 @@ def stage(tmp_path_factory):
     settings = ReportSettings(
         quick=True,
         mc_draws=DRAWS,
-        mc_controllers=CONTROLLERS,
-        mc_scenarios=(("step-z", 0.4),),
+        mc_studies=(STUDY,),
         processes=2,
     )
     folder = tmp_path_factory.mktemp("mc")
@@ -48,14 +48,14 @@ def test_bands_are_the_quantiles_of_the_rows(stage):
     """The section's median and 5-95 % band of each metric are numpy's quantiles of the
     Parquet rows (read back with pyarrow, independently of the stage's code)."""
     ctx, section = stage
-    rows = _rows(ctx.folder / "monte_carlo" / "step-z")
+    rows = _rows(ctx.folder / "monte_carlo" / STUDY.key)
     assert len(rows) == DRAWS * len(CONTROLLERS)
     assert {r["status"] for r in rows} == {"ok"}
     for c in CONTROLLERS:
         for metric in ("position_rms", "orientation_rms", "tension_rate_rms"):
             values = np.array([r[metric] for r in rows if r["controller"] == c])
             lo, med, hi = np.quantile(values, [0.05, 0.5, 0.95])
-            got = section.data["step-z"][c][metric]
+            got = section.data[STUDY.key][c][metric]
             np.testing.assert_allclose(got, (lo, med, hi), rtol=1e-12)
     assert "equal gains" in section.summary and "pid-ff" in section.summary
     assert (ctx.folder / "monte_carlo_cdf.png").read_bytes()[:4] == b"\x89PNG"
@@ -77,7 +77,7 @@ def test_a_row_is_simulate_on_the_same_draw(stage):
 
     ctx, _ = stage
     st = ctx.settings
-    study = parse_study(study_text(st, "step-z", 0.4), "mc")
+    study = parse_study(study_text(st, STUDY), "mc")
     study = dataclasses.replace(study, robot=ctx.spec)
     plan = plan_run(study, 1)
     assert plan.values["controller"] == "rnac" and plan.sample == 1
@@ -99,7 +99,7 @@ def test_a_row_is_simulate_on_the_same_draw(stage):
         ),
         law_options=LawOptions(velocity=st.mc_velocity),
     )  # fmt: skip
-    row = next(r for r in _rows(ctx.folder / "monte_carlo" / "step-z") if r["run"] == 1)
+    row = next(r for r in _rows(ctx.folder / "monte_carlo" / STUDY.key) if r["run"] == 1)
     metrics = result.summary()
     for key in ("position_rms", "orientation_rms", "steady_state_error", "tension_rate_rms"):
         assert row[key] == pytest.approx(metrics[key], rel=1e-9, abs=1e-15), key
@@ -109,7 +109,7 @@ def test_paired_ratios_are_those_of_the_rows(stage):
     """'RNAC against pid-ff': the median of the per-draw ratio and the share of draws where
     the RNAC is lower, from the rows."""
     ctx, section = stage
-    rows = _rows(ctx.folder / "monte_carlo" / "step-z")
+    rows = _rows(ctx.folder / "monte_carlo" / STUDY.key)
 
     def by_draw(c):
         return {r["run"] % DRAWS: r["position_rms"] for r in rows if r["controller"] == c}
@@ -117,6 +117,6 @@ def test_paired_ratios_are_those_of_the_rows(stage):
     a, b = by_draw("rnac"), by_draw("pid-ff")
     ratio = np.median([a[k] / b[k] for k in range(DRAWS)])
     share = np.mean([a[k] < b[k] for k in range(DRAWS)])
-    line = next(x for x in section.data["paired"] if "against pid-ff" in x)
+    line = next(x for x in section.data["paired"][STUDY.key] if "against pid-ff" in x)
     assert f"median ratio {ratio:.3f}" in line
     assert f"better in {100 * share:.0f} % of the draws" in line

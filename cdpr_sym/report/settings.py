@@ -12,6 +12,26 @@ CONTROLLERS = ("rnac", "pid-ff", "ctc", "ctc-exact", "pid", "pd", "rnac-frozen")
 MC_CONTROLLERS = (
     "rnac", "pid-ff", "ctc", "ctc-exact", "pid", "pd", "rnac-frozen", "rnac-const",
 )  # fmt: skip
+#: The fair comparison, the oracle and the ablation (the tuned-gains study, --quick).
+MC_FAIR = ("rnac", "pid-ff", "ctc", "ctc-exact", "rnac-const")
+
+
+@dataclass(frozen=True)
+class McStudy:
+    """One study of the Monte Carlo stage: a scenario, its simulated seconds [s], the gain
+    preset (``paper`` or ``tuned``) and the controllers."""
+
+    scenario: str
+    duration: float
+    gains: str
+    controllers: tuple[str, ...]
+
+    @property
+    def key(self) -> str:
+        """Its name in the tables, report.json and the results folder."""
+        return f"{self.scenario}-{self.gains}"
+
+
 #: Upper ends of the uniform sizes of the Monte Carlo's model errors (the sign or direction
 #: of each is random: :mod:`cdpr_sym.sim.uncertainty`): fractions of mass and inertia, metres
 #: for the CoM, the anchors and the attachments.
@@ -67,10 +87,8 @@ class ReportSettings:
         Worker processes for the simulations (None: one per core).
     mc_draws, mc_seed : int
         Draws of the uncertainty per controller and scenario, and their seed.
-    mc_scenarios : tuple of (str, float)
-        The Monte Carlo's scenarios and their simulated seconds.
-    mc_controllers : tuple of str
-        The controllers of the Monte Carlo.
+    mc_studies : tuple of McStudy
+        The Monte Carlo's studies: scenario, simulated seconds, gain preset, controllers.
     mc_uncertainty : dict
         Upper ends of the error sizes (:data:`MC_UNCERTAINTY`).
     mc_noise : float
@@ -97,8 +115,11 @@ class ReportSettings:
     processes: int | None = None
     mc_draws: int = 100
     mc_seed: int = 1
-    mc_scenarios: tuple[tuple[str, float], ...] = (("step-z", 4.0), ("track-xy", 10.0))
-    mc_controllers: tuple[str, ...] = MC_CONTROLLERS
+    mc_studies: tuple = (
+        McStudy("step-z", 4.0, "paper", MC_CONTROLLERS),
+        McStudy("track-xy", 10.0, "paper", MC_CONTROLLERS),
+        McStudy("track-xy", 10.0, "tuned", MC_FAIR),
+    )
     mc_uncertainty: dict = field(default_factory=lambda: dict(MC_UNCERTAINTY))
     mc_noise: float = 1e-5
     mc_velocity: str = "filtered"
@@ -122,8 +143,11 @@ class ReportSettings:
             region_grid=31,
             step_duration=5.0,
             track_duration=10.0,
-            mc_draws=12,
-            mc_scenarios=(("step-z", 2.0), ("track-xy", 3.0)),
+            mc_draws=8,
+            mc_studies=(
+                McStudy("step-z", 1.0, "paper", MC_FAIR),
+                McStudy("track-xy", 2.0, "paper", MC_FAIR),
+            ),
         )
 
     def duration(self, scenario: str, default: float) -> float:

@@ -39,10 +39,11 @@ FAIR = ("rnac", "pid-ff", "ctc")
 ORACLE = "ctc-exact"
 
 
-def study_text(settings: Any, scenario: str, duration: float) -> str:
-    """The TOML of the study of one scenario (the robot is set afterwards)."""
+def study_text(settings: Any, study: Any) -> str:
+    """The TOML of one study (the robot is set afterwards)."""
     u = settings.mc_uncertainty
-    controllers = ", ".join(f'"{c}"' for c in settings.mc_controllers)
+    scenario, duration = study.scenario, study.duration
+    controllers = ", ".join(f'"{c}"' for c in study.controllers)
     lines = [
         'task = "simulate"',
         'robot = "ipanema1"',
@@ -55,6 +56,7 @@ def study_text(settings: Any, scenario: str, duration: float) -> str:
         f"dt = {settings.dt!r}",
         f"noise = {settings.mc_noise!r}",
         f'velocity = "{settings.mc_velocity}"',
+        f'gains = "{study.gains}"',
         'loop = "c"',
         "[parameters.controller]",
         f"values = [{controllers}]",
@@ -65,7 +67,7 @@ def study_text(settings: Any, scenario: str, duration: float) -> str:
 
 
 def _run(ctx: StageContext) -> tuple[dict[str, Any], float, int]:
-    """Both studies on one local cluster: {scenario: pyarrow table}, wall time, workers."""
+    """The studies on one local cluster: {study key: pyarrow table}, wall time, workers."""
     from distributed import LocalCluster
 
     from cdpr_sym.sweep.engine import run_study
@@ -88,11 +90,11 @@ def _run(ctx: StageContext) -> tuple[dict[str, Any], float, int]:
         )
     tables = {}
     try:
-        total = len(st.mc_scenarios)
-        for k, (scenario, duration) in enumerate(st.mc_scenarios):
-            study = parse_study(study_text(st, scenario, duration), f"monte-carlo-{scenario}")
+        total = len(st.mc_studies)
+        for k, mc in enumerate(st.mc_studies):
+            study = parse_study(study_text(st, mc), f"monte-carlo-{mc.key}")
             study = dataclasses.replace(study, robot=ctx.spec, robot_ref=ctx.spec.name)
-            folder = ctx.folder / "monte_carlo" / scenario
+            folder = ctx.folder / "monte_carlo" / mc.key
             run_study(
                 study,
                 folder,
@@ -100,7 +102,7 @@ def _run(ctx: StageContext) -> tuple[dict[str, Any], float, int]:
                 force=True,
                 progress=lambda done, n, k=k: ctx.progress((k + done / n) / total),
             )
-            tables[scenario] = read_results(folder)[0]
+            tables[mc.key] = read_results(folder)[0]
     finally:
         cluster.close(timeout=10)
     return tables, time.perf_counter() - start, workers
@@ -174,6 +176,38 @@ def _comparison(rnac: np.ndarray, other: np.ndarray, name: str, metric: str) -> 
     )
 
 
+def _paired_lines(sp: dict[str, Any], where: str) -> list[str]:
+    """The RNAC against pid-ff, rnac-const, ctc and rnac-frozen, paired over the draws."""
+    return [
+        _comparison(
+            sp["rnac"]["values"]["position_rms"],
+            sp[other]["values"]["position_rms"],
+            other,
+            f"position RMS on {where}",
+        )
+        for other in ("pid-ff", "rnac-const", "ctc", "rnac-frozen")
+        if other in sp and "rnac" in sp
+    ]
+
+
+def _fair_text(sp: dict[str, Any]) -> str:
+    parts = []
+    for c in FAIR + (ORACLE,):
+        b = _band(sp[c]["values"]["position_rms"]) if c in sp else None
+        if b is not None:
+            tag = " (oracle)" if c == ORACLE else ""
+            parts.append(
+                f"{c}{tag} {num(1e3 * b[1], 3)} [{num(1e3 * b[0], 3)}, {num(1e3 * b[2], 3)}]"
+            )
+    pair = None
+    if "rnac" in sp and "pid-ff" in sp:
+        pair = _paired(sp["rnac"]["values"]["position_rms"], sp["pid-ff"]["values"]["position_rms"])
+    text = ", ".join(parts)
+    if pair is not None:
+        text += f"; RNAC better than pid-ff in {100 * pair[1]:.0f} % of the draws"
+    return text
+
+
 def monte_carlo_stage(ctx: StageContext, section: Section) -> None:
     """Every controller on the same draws of the uncertainty, on a step and on track-xy."""
     from cdpr_sym.control.catalog import CONTROLLERS as CATALOG
@@ -185,6 +219,7 @@ def monte_carlo_stage(ctx: StageContext, section: Section) -> None:
     tables, wall, workers = _run(ctx)
     u = st.mc_uncertainty
     drums = "on (the robot's [winch] table)" if spec.winch is not None else "none (no [winch])"
+    runs = sum(len(mc.controllers) for mc in st.mc_studies) * st.mc_draws
     section.blocks.append(
         Paragraph(
             f"Each controller runs the **same {st.mc_draws} draws** (seed {st.mc_seed}) of: the "
@@ -195,26 +230,27 @@ def monte_carlo_stage(ctx: StageContext, section: Section) -> None:
             f"{1e3 * u['attachment_error']:g} mm in its own random direction (errors only the "
             f"plant knows); noise of {st.mc_noise:g} (m, rad) standard deviation on the measured "
             f"q; the velocity {st.mc_velocity} (a first-order filtered derivative of the "
-            f"measured q); drums {drums}. Gains: the paper's design for every controller "
-            "(the `paper` preset: the PD-type laws use the RNAC's linear feedback, the PID-type "
-            "laws the RNAC linearised at e = 0, i.e. the same closed-loop poles). "
-            f"{len(st.mc_controllers)} controllers x {len(tables)} scenarios x "
-            f"{st.mc_draws} draws = {len(st.mc_controllers) * len(tables) * st.mc_draws} runs "
-            f"as `cdpr-sym sweep` studies on a local Dask cluster of {workers} worker(s), the "
-            f"C loop built once per controller, in {wall:.1f} s. The runs' rows are in "
-            "monte_carlo/<scenario>/*.parquet (`cdpr-sym sweep --summarize` redraws them)."
+            f"measured q); drums {drums}. Every controller of a study has the same gain preset: "
+            "`paper` (the paper's soft design; the PD-type laws use the RNAC's linear feedback, "
+            "the PID-type laws the RNAC linearised at e = 0, i.e. the same closed-loop poles) "
+            "or `tuned` (every law's error poles at -10 rad/s: a conventional bandwidth, equal "
+            f"for all). {runs} runs as `cdpr-sym sweep` studies on a local Dask cluster of "
+            f"{workers} worker(s), the C loop built once per controller, in {wall:.1f} s. The "
+            "runs' rows are in monte_carlo/<study>/*.parquet (`cdpr-sym sweep --summarize` "
+            "redraws them)."
         )
     )
+    every = list(dict.fromkeys(c for mc in st.mc_studies for c in mc.controllers))
     section.blocks.append(
-        BulletList([f"{_label(c)} (`{c}`): {CATALOG[c].description}" for c in st.mc_controllers])
+        BulletList([f"{_label(c)} (`{c}`): {CATALOG[c].description}" for c in every])
     )
     data: dict[str, Any] = {"draws": st.mc_draws, "seed": st.mc_seed, "uncertainty": u}
     split_by = {}
-    for (scenario, duration), table in zip(st.mc_scenarios, tables.values(), strict=True):
-        split = _split(table, st.mc_controllers, st.mc_draws)
-        split_by[scenario] = split
+    for mc in st.mc_studies:
+        split = _split(tables[mc.key], mc.controllers, st.mc_draws)
+        split_by[mc.key] = split
         rows = []
-        for c in st.mc_controllers:
+        for c in mc.controllers:
             s = split[c]
             statuses = {k: int(np.sum(s["status"] == k)) for k in np.unique(s["status"])}
             rows.append(
@@ -226,23 +262,24 @@ def monte_carlo_stage(ctx: StageContext, section: Section) -> None:
             Table(
                 ["controller"] + [f"{label} [{unit}]" for _, label, unit, _ in METRICS] + ["runs"],
                 rows,
-                caption=f"{scenario} ({duration:g} s): median [5 %, 95 %] over the draws of "
-                "each run's metric (`simulate --json`'s keys: position and orientation error "
-                "norms, steady state = mean position error over the last 10 %, tension rate, "
-                "share of saturated periods); runs that did not end ok are left out of the "
-                "quantiles and counted in the last column.",
+                caption=f"{mc.scenario} ({mc.duration:g} s), {mc.gains} gains: median [5 %, "
+                "95 %] over the draws of each run's metric (`simulate --json`'s keys: position "
+                "and orientation error norms, steady state = mean position error over the last "
+                "10 %, tension rate, share of saturated periods); runs that did not end ok are "
+                "left out of the quantiles and counted in the last column.",
                 align="l" + "r" * (len(METRICS) + 1),
             )
         )
-        data[scenario] = {
+        data[mc.key] = {
             c: {m: _band(split[c]["values"][m]) for m, *_ in METRICS} | {"ok": split[c]["ok"]}
-            for c in st.mc_controllers
+            for c in mc.controllers
         }
+    labels = {c: _label(c) for c in every}
     fig = figures.cdf_figure(
-        {sc: {c: sp[c]["values"] for c in st.mc_controllers} for sc, sp in split_by.items()},
+        {k: {c: sp[c]["values"] for c in sp} for k, sp in split_by.items()},
         [("position_rms", "position error RMS [mm]", 1e3), ("orientation_rms",
          "orientation error RMS [mrad]", 1e3)],
-        {c: _label(c) for c in st.mc_controllers},
+        labels,
         f"{spec.name}: Monte Carlo, {st.mc_draws} draws per controller",
     )  # fmt: skip
     path = figures.save(fig, ctx.folder / "monte_carlo_cdf.png")
@@ -250,24 +287,11 @@ def monte_carlo_stage(ctx: StageContext, section: Section) -> None:
         Figure(
             path.name,
             "Empirical CDFs over the draws of the RMS position error and of the RMS orientation "
-            "error, one line per controller, per scenario (log scale; further left is better). "
-            "The oracle uses the exact model and geometry, which no real controller has.",
+            "error, one line per controller, one row per study (log scale; further left is "
+            "better). The oracle uses the exact model and geometry, which no real controller "
+            "has.",
         )
     )
-    # the ablation and the fair comparison, paired over the draws
-    lead = "track-xy" if "track-xy" in split_by else next(iter(split_by))
-    sp = split_by[lead]
-    lines = []
-    for other in ("pid-ff", "rnac-const", "ctc", "rnac-frozen"):
-        if other in sp and "rnac" in sp:
-            lines.append(
-                _comparison(
-                    sp["rnac"]["values"]["position_rms"],
-                    sp[other]["values"]["position_rms"],
-                    other,
-                    f"position RMS on {lead}",
-                )
-            )
     section.blocks.append(
         Paragraph(
             "Ablation and fair comparison, paired over the same draws: `rnac-const` is the "
@@ -276,34 +300,27 @@ def monte_carlo_stage(ctx: StageContext, section: Section) -> None:
             "network learns beyond an integral action is the RNAC's margin over them."
         )
     )
-    section.blocks.append(BulletList(lines))
-    section.data = data | {"wall_seconds": wall, "workers": workers, "paired": lines}
-    fair = []
-    for c in FAIR + (ORACLE,):
-        if c in sp:
-            b = _band(sp[c]["values"]["position_rms"])
-            if b is not None:
-                tag = " (oracle)" if c == ORACLE else ""
-                fair.append(f"{c}{tag} {num(1e3 * b[1], 3)} [{num(1e3 * b[0], 3)}, "
-                            f"{num(1e3 * b[2], 3)}]")  # fmt: skip
-    pair = None
-    if "rnac" in sp and "pid-ff" in sp:
-        pair = _paired(sp["rnac"]["values"]["position_rms"], sp["pid-ff"]["values"]["position_rms"])
+    paired = {}
+    for mc in st.mc_studies:
+        paired[mc.key] = _paired_lines(split_by[mc.key], f"{mc.scenario}, {mc.gains} gains")
+    section.blocks.append(BulletList([line for lines in paired.values() for line in lines]))
+    section.data = data | {"wall_seconds": wall, "workers": workers, "paired": paired}
+    summary = []
+    for mc in st.mc_studies:
+        if mc.scenario == "track-xy":
+            summary.append(f"{mc.gains} gains: {_fair_text(split_by[mc.key])}")
+    if not summary:
+        summary = [f"{mc.key}: {_fair_text(split_by[mc.key])}" for mc in st.mc_studies[:1]]
     section.summary = (
-        f"{st.mc_draws} draws, equal gains; median [5-95 %] position RMS on {lead} [mm]: "
-        + ", ".join(fair)
-        + (
-            f"; RNAC better than pid-ff in {100 * pair[1]:.0f} % of the draws"
-            if pair is not None
-            else ""
-        )
+        f"{st.mc_draws} draws; median [5-95 %] position RMS on track-xy [mm] at equal gains, "
+        + "; ".join(summary)
     )
     errors = {
-        sc: [c for c, s in sp_.items() if np.any(s["status"] == "error")]
-        for sc, sp_ in split_by.items()
+        k: [c for c, s in sp.items() if np.any(s["status"] == "error")]
+        for k, sp in split_by.items()
     }
     if any(errors.values()):
         raise StageFailure(
             "runs that failed with an error (not a valid no such as left-frame): "
-            + "; ".join(f"{sc}: {', '.join(cs)}" for sc, cs in errors.items() if cs)
+            + "; ".join(f"{k}: {', '.join(cs)}" for k, cs in errors.items() if cs)
         )
