@@ -99,6 +99,7 @@ def _run(ctx: StageContext) -> tuple[dict[str, Any], float, int]:
                 study,
                 folder,
                 scheduler=cluster.scheduler_address,
+                chunk=st.mc_draws,  # a task per controller: its loop is built once
                 force=True,
                 progress=lambda done, n, k=k: ctx.progress((k + done / n) / total),
             )
