@@ -220,7 +220,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="drum inertia/damping act in the plant (default: when the robot has [winch])",
     )
     p.add_argument(
-        "--noise", type=non_negative_float, default=0.0, metavar="SIGMA", help="noise on q"
+        "--noise",
+        type=non_negative_float,
+        default=0.0,
+        metavar="SIGMA",
+        help="standard deviation of the Gaussian noise on the measured q [m for x, y, z; rad "
+        "for the angles] (default 0)",
     )
     p.add_argument(
         "--seed",
@@ -241,16 +246,44 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="network input: the error [e, e'] (eq 53, default) or [q, q']",
     )
     g = p.add_argument_group("design (defaults: the paper's, eqs 61-63)")
-    g.add_argument("--k1", type=finite_float, default=0.6)
-    g.add_argument("--k2", type=finite_float, default=1.6)
-    g.add_argument("--kappa", type=finite_float, default=0.1)
-    g.add_argument("--rho2", type=finite_float, default=0.1)
     g.add_argument(
-        "--Q", type=finite_float, nargs=4, metavar=("Q11", "Q12", "Q21", "Q22"), default=None
+        "--k1", type=finite_float, default=0.6, help="position gain of u_CP, eq 52 (0.6)"
     )
-    g.add_argument("--eta", type=non_negative_float, default=20.0, help="eta1 = eta2 = eta3")
     g.add_argument(
-        "--neurons", type=neurons, default=7, help=f"per coordinate, 1 to {MAX_NEURONS} (7)"
+        "--k2", type=finite_float, default=1.6, help="velocity gain of u_CP, eq 52 (1.6)"
+    )
+    g.add_argument(
+        "--kappa",
+        type=finite_float,
+        default=0.1,
+        help="weight of the robust term u_R = B_m^T P e / kappa, eq 59 (0.1)",
+    )
+    g.add_argument(
+        "--rho2",
+        type=finite_float,
+        default=0.1,
+        help="attenuation level rho^2 of the H-infinity condition, eqs 49-50 (0.1)",
+    )
+    g.add_argument(
+        "--Q",
+        type=finite_float,
+        nargs=4,
+        metavar=("Q11", "Q12", "Q21", "Q22"),
+        default=None,
+        help="weighting matrix of eqs 49 and 60, row by row (default the identity)",
+    )
+    g.add_argument(
+        "--eta",
+        type=non_negative_float,
+        default=20.0,
+        help="learning rate of the network's weights, centres and widths, eta1 = eta2 = eta3 "
+        "(eqs 56-58; 20)",
+    )
+    g.add_argument(
+        "--neurons",
+        type=neurons,
+        default=7,
+        help=f"RBF neurons per coordinate, eq 53, 1 to {MAX_NEURONS} (7)",
     )
     g.add_argument(
         "--centre-span",
