@@ -380,3 +380,20 @@ def test_row_norms_plain_and_scaled_agree() -> None:
     assert a[0] == 0 and a[1] == np.inf and a[3] == pytest.approx(1e200 * np.sqrt(6))
     exact = np.sqrt(np.sum((v[ok] / b[ok, None]) ** 2, axis=1)) * b[ok]  # unit-scale sum
     np.testing.assert_allclose(a[ok], exact, rtol=1e-15)
+
+
+@pytest.mark.parametrize("robot", ["ipanema1", "cogiro"])
+def test_wrench_matrices_equal_the_symbolic_model(robot):
+    """The numpy W(q) of the batch solvers (component-wise arithmetic) against the CasADi
+    model's wrench_matrix (eqs 3-12) at 50 random poses, to 1e-14."""
+    from cdpr_sym import CdprModel, load_robot
+    from cdpr_sym.tension.problem import wrench_matrices
+
+    spec = load_robot(robot)
+    model = CdprModel(spec)
+    rng = np.random.default_rng(7)
+    q = spec.home + rng.uniform(-0.3, 0.3, (50, 6))
+    got = wrench_matrices(spec, q)
+    for k in range(50):
+        want = np.array(model.functions["wrench_matrix"](q[k]))
+        np.testing.assert_allclose(got[k], want, rtol=0, atol=1e-14)
