@@ -134,13 +134,13 @@ def test_quick_report_contents_come_from_the_computations(builtin_report) -> Non
     ws = stages["workspace"]["data"]
     assert 0 < ws["fraction"] < 1 and ws["home_feasible"]
     assert f"({100 * ws['fraction']:.2f} %)" in md
-    # simulations: 4 controllers x 7 scenarios with the stated mismatch, finite errors
+    # simulations: 7 controllers x 7 scenarios with the stated mismatch, finite errors
     sim = stages["simulations"]["data"]
     assert sim["mismatch"] == 0.2 and "mismatch D = 0.2" in md
     runs = sim["runs"]
     assert {(r["controller"], r["scenario"]) for r in runs} == {
         (c, s)
-        for c in ("rnac", "pd", "ctc", "rnac-frozen")
+        for c in ("rnac", "pid-ff", "ctc", "ctc-exact", "pid", "pd", "rnac-frozen")
         for s in ("step-x", "step-y", "step-z", "step-theta", "step-phi", "step-psi", "track-xy")
     }
     for r in runs:
@@ -243,15 +243,16 @@ def test_infeasible_home_gives_a_partial_report_and_exit_3(
     _stdout, err = capsys.readouterr()
     assert status == 3
     assert not (out / "old.txt").exists()  # --force replaced the folder
-    doc = check_report(out, failed={"workspace", "tension", "simulations"})
+    doc = check_report(out, failed={"workspace", "tension", "simulations", "monte-carlo"})
     stages = {s["key"]: s for s in doc["stages"]}
     assert "home pose is not wrench-feasible" in stages["workspace"]["error"]
     assert "fmax" in stages["workspace"]["error"]
     assert stages["simulations"]["error"].startswith("not run")
+    assert stages["monte-carlo"]["error"].startswith("not run")
     # the failed stages still show what they computed
     assert "workspace.png" in stages["workspace"]["figures"]
     assert "tension_track.png" in stages["tension"]["figures"]
-    assert "3 stage(s) failed: workspace, tension, simulations" in err
+    assert "4 stage(s) failed: workspace, tension, simulations, monte-carlo" in err
     assert "Traceback" not in err
 
 

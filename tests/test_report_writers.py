@@ -223,7 +223,14 @@ def test_settings_presets() -> None:
     assert full.duration("step-x", 20.0) == 20.0 and full.duration("track-xy", 20.0) == 20.0
     assert quick.duration("step-x", 20.0) == 5.0 and quick.duration("track-xy", 20.0) == 10.0
     assert full.mismatch == quick.mismatch == 0.2
-    assert len(full.scenarios) == 7 and len(full.controllers) == 4
+    assert len(full.scenarios) == 7 and len(full.controllers) == 7
+    # the Monte Carlo: at least 100 draws in the full report, every controller of the catalog
+    from cdpr_sym.control.catalog import CONTROLLERS
+
+    assert full.mc_draws >= 100 and quick.mc_draws < full.mc_draws
+    studied = {c for mc in full.mc_studies for c in mc.controllers}
+    assert studied == set(CONTROLLERS)
+    assert {mc.gains for mc in full.mc_studies} == {"paper", "tuned"}
 
 
 def test_alt_text_is_whole_sentences() -> None:
