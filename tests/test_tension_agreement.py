@@ -1,4 +1,5 @@
-"""Fast solver against the reference (cvxpy + Clarabel) on 10,000 random states per robot.
+"""Fast solver against the reference (cvxpy + Clarabel) on random states per robot (3,000;
+10,000 with CDPR_SYM_FUZZ=full, as .ci/run does).
 
 Issue 5, item 3: the same feasible/infeasible verdict and the reference's tensions to
 1e-6 * fmax. The states (pose in a box around home, random q', q'' and external wrench) are
@@ -15,6 +16,8 @@ only at such a pose (and counted); anywhere else it fails the test.
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 from scipy.optimize import linprog
@@ -22,7 +25,8 @@ from scipy.optimize import linprog
 from cdpr_sym.robot import builtin_names, load_robot
 from cdpr_sym.tension import INFEASIBLE, OPTIMAL, TensionSolver
 
-N_POSES = 10_000
+#: States per robot: 3,000 by default, 10,000 with CDPR_SYM_FUZZ=full (.ci/run runs both).
+N_POSES = 10_000 if os.environ.get("CDPR_SYM_FUZZ", "").strip().lower() == "full" else 3_000
 AMBIGUOUS_RTOL = 1e-6
 TENSION_RTOL = 1e-6
 
@@ -59,7 +63,7 @@ def lp_margin(w_mat: np.ndarray, w_c: np.ndarray, lo: np.ndarray, hi: np.ndarray
 
 
 @pytest.mark.parametrize("name", builtin_names())
-def test_fast_matches_reference_on_10000_states(name: str, summary_line) -> None:  # noqa: ANN001
+def test_fast_matches_reference_on_sampled_states(name: str, summary_line) -> None:  # noqa: ANN001
     spec = load_robot(name)
     q, qd, qdd, w_ext = sample_states(spec, N_POSES, seed=2024)
     fast = TensionSolver(spec, method="fast")
@@ -91,7 +95,7 @@ def test_fast_matches_reference_on_10000_states(name: str, summary_line) -> None
 
     feasible = int(np.sum(rf.status == OPTIMAL))
     infeasible = int(np.sum(rf.status == INFEASIBLE))
-    assert feasible >= 1000 and infeasible >= 1000, (feasible, infeasible)
+    assert min(feasible, infeasible) >= N_POSES // 10, (feasible, infeasible)  # both common
     summary_line(
         f"[agreement] {name}: {N_POSES} states, fast feasible {feasible}, infeasible "
         f"{infeasible}; verdicts differ {disagree.size} (all LP-ambiguous: {ambiguous}); "
