@@ -3,12 +3,20 @@
 from __future__ import annotations
 
 import functools
+import signal
 
 import numpy as np
 import pytest
 
 from cdpr_sym.model import CdprModel
 from cdpr_sym.robot import RobotSpec, builtin_names, load_robot
+
+# A test run started in the background by a shell without job control (`cmd &` in a script)
+# inherits SIGINT ignored, and so would every process the tests start: the commands then keep
+# ignoring Ctrl-C, as a background job should, and the tests that interrupt them with SIGINT
+# cannot. Handled here, SIGINT is back to its default in every child after exec.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 BUILTIN = builtin_names()
 
