@@ -31,9 +31,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         ),
         epilog=(
             "Exit status: 0 every stage passed; 3 the report was written and some stage "
-            "failed (its error is in the report); 2 bad input. A full report takes about 30 s "
-            "(measured on 2 cores: 30 s with an empty compile cache, 24 s with a warm one, "
-            "--quick 17 s)."
+            "failed (its error is in the report); 2 bad input. A full report takes about 123 s "
+            "(measured on 2 cores: 123 s with an empty compile cache, 122 s with a warm one, "
+            "--quick 20 s), most of it the Monte Carlo of the controllers."
         ),
     )
     add_robot_argument(p, optional=True)
