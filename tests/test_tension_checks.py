@@ -384,7 +384,7 @@ def test_row_norms_plain_and_scaled_agree() -> None:
 
 @pytest.mark.parametrize("robot", ["ipanema1", "cogiro"])
 def test_wrench_matrices_equal_the_symbolic_model(robot):
-    """The numpy W(q) of the batch solvers (component-wise arithmetic) against the CasADi
+    """The numpy W(q) of the batch solvers (einsum and np.cross) against the CasADi
     model's wrench_matrix (eqs 3-12) at 50 random poses, to 1e-14."""
     from cdpr_sym import CdprModel, load_robot
     from cdpr_sym.tension.problem import wrench_matrices

@@ -296,18 +296,12 @@ def wrench_matrices(spec: RobotSpec, q: np.ndarray) -> np.ndarray:
     """
     q = as_poses(q)
     rot = rotations(q[:, 3:6])
-    a, b = spec.anchors, spec.attachments
-    # component by component on (N, m) arrays: 2.5x faster than einsum and np.cross here
-    r = [[rot[:, i, j, None] for j in range(3)] for i in range(3)]
-    rb = [r[i][0] * b[:, 0] + r[i][1] * b[:, 1] + r[i][2] * b[:, 2] for i in range(3)]
-    vec = [q[:, i, None] - a[:, i] + rb[i] for i in range(3)]
-    inv = 1.0 / np.sqrt(vec[0] * vec[0] + vec[1] * vec[1] + vec[2] * vec[2])
-    u = [v * inv for v in vec]
+    rb = np.einsum("nij,kj->nki", rot, spec.attachments)  # (N, m, 3)
+    vec = q[:, None, 0:3] - spec.anchors[None, :, :] + rb
+    unit = vec / np.linalg.norm(vec, axis=2, keepdims=True)
     w = np.empty((q.shape[0], 6, spec.num_cables))
-    w[:, 0], w[:, 1], w[:, 2] = -u[0], -u[1], -u[2]
-    w[:, 3] = u[1] * rb[2] - u[2] * rb[1]  # -(R b_i) x S_i = S_i x (R b_i)
-    w[:, 4] = u[2] * rb[0] - u[0] * rb[2]
-    w[:, 5] = u[0] * rb[1] - u[1] * rb[0]
+    w[:, 0:3, :] = -unit.transpose(0, 2, 1)
+    w[:, 3:6, :] = -np.cross(rb, unit).transpose(0, 2, 1)
     return w
 
 
