@@ -29,7 +29,7 @@ from cdpr_sym.sweep.results import prepare_folder, schema, write_chunk
 from cdpr_sym.sweep.study import Study
 from cdpr_sym.sweep.tasks import METRICS, run_chunk
 
-__all__ = ["EngineReport", "chunks_of", "default_chunk", "run_study"]
+__all__ = ["EngineReport", "chunks_of", "default_chunk", "local_cluster", "run_study"]
 
 CONNECT_TIMEOUT = 20.0
 TASKS_PER_WORKER = 16
@@ -200,7 +200,7 @@ def _failed_rows(study: Study, piece: list[int], exc: BaseException) -> list[dic
 
 
 def _connect(scheduler: str | None, workers: int | None):  # noqa: ANN202
-    from distributed import Client, LocalCluster
+    from distributed import Client
 
     logging.getLogger("distributed").setLevel(logging.ERROR)
     if scheduler is not None:
@@ -216,16 +216,24 @@ def _connect(scheduler: str | None, workers: int | None):  # noqa: ANN202
                 f"scheduler {scheduler}: no worker joined within {CONNECT_TIMEOUT:g} s"
             ) from None
         return client, None
-    n = workers or os.cpu_count() or 1
-    cluster = LocalCluster(
-        n_workers=n,
+    cluster = local_cluster(workers)
+    return Client(cluster), cluster
+
+
+def local_cluster(workers: int | None = None):  # noqa: ANN201
+    """The engine's local cluster: ``workers`` single-threaded worker processes (default one
+    per core) on 127.0.0.1, no dashboard, ``distributed``'s logs quiet."""
+    from distributed import LocalCluster
+
+    logging.getLogger("distributed").setLevel(logging.ERROR)
+    return LocalCluster(
+        n_workers=workers or os.cpu_count() or 1,
         threads_per_worker=1,
         processes=True,
         host="127.0.0.1",
         dashboard_address=None,
         silence_logs=logging.CRITICAL,  # shutdown races log ERRORs; runs carry their own
     )
-    return Client(cluster), cluster
 
 
 def _close(client, cluster) -> None:

@@ -14,7 +14,6 @@ comparison (RNAC, ``pid-ff`` and ``ctc`` at equal gains); ``ctc-exact`` is label
 from __future__ import annotations
 
 import dataclasses
-import logging
 import os
 import time
 import warnings
@@ -68,26 +67,16 @@ def study_text(settings: Any, study: Any) -> str:
 
 def _run(ctx: StageContext) -> tuple[dict[str, Any], float, int]:
     """The studies on one local cluster: {study key: pyarrow table}, wall time, workers."""
-    from distributed import LocalCluster
-
-    from cdpr_sym.sweep.engine import run_study
+    from cdpr_sym.sweep.engine import local_cluster, run_study
     from cdpr_sym.sweep.results import read_results
     from cdpr_sym.sweep.study import parse_study
 
     st = ctx.settings
     workers = max(1, st.processes or os.cpu_count() or 1)
     start = time.perf_counter()
-    logging.getLogger("distributed").setLevel(logging.ERROR)
     with warnings.catch_warnings():  # "port 8787 in use" when another cluster runs
         warnings.simplefilter("ignore", UserWarning)
-        cluster = LocalCluster(
-            n_workers=workers,
-            threads_per_worker=1,
-            processes=True,
-            host="127.0.0.1",
-            dashboard_address=None,
-            silence_logs=logging.CRITICAL,
-        )
+        cluster = local_cluster(workers)
     tables = {}
     try:
         total = len(st.mc_studies)
