@@ -107,7 +107,7 @@ def build_parts(
     enter as parameter vectors: every draw of a Monte Carlo shares one law Function and one
     compiled loop.
     """
-    from cdpr_sym.control import LawOptions, build_law
+    from cdpr_sym.control import LawOptions
     from cdpr_sym.model import CdprModel
     from cdpr_sym.sim.plant import Plant
 
@@ -129,41 +129,46 @@ def build_parts(
         if nominal_digest == plant_digest
         else cache(("model", nominal_digest), lambda: CdprModel(nominal_spec))
     )
-    law_key = (
-        plant_digest,
-        nominal_digest,
-        controller,
-        _hashable(dataclasses.asdict(gains)),
-        _hashable(P),
-        model,
-        rbf_input,
-        _hashable((law_options or LawOptions()).as_dict()),
-    )
-    law = cache(
-        ("law", *law_key),
-        lambda: build_law(
-            controller,
-            nominal,
-            exact,
-            gains,
-            P,
-            model=model,
-            rbf_input=rbf_input,
-            seed=0,
-            options=law_options,
-        ),
-    )
+    law_key, law = _cached_law(
+        cache, (plant_digest, nominal_digest), nominal, exact, controller, gains, P,
+        model, rbf_input, law_options or LawOptions(),
+    )  # fmt: skip
     plant_key = (plant_digest, bool(winch), cables, float(dt) if cables == "elastic" else None)
     plant = cache(("plant", *plant_key), lambda: Plant(exact, winch=winch, cables=cables, dt=dt))
     law = seeded(law, seed)
     return Parts(exact=exact, law=law, plant=plant, key=(*law_key, *plant_key))
 
 
+def _cached_law(
+    cache, models, nominal, exact, controller, gains, P, model, rbf_input, law_options
+) -> tuple[tuple, Any]:  # fmt: skip
+    """(key, law with the weights of seed 0) from ``cache``; ``models`` names the two models
+    (their digests, or the parametric base's)."""
+    from cdpr_sym.control import build_law
+
+    key = (
+        *models,
+        controller,
+        _hashable(dataclasses.asdict(gains)),
+        _hashable(P),
+        model,
+        rbf_input,
+        _hashable(law_options.as_dict()),
+    )
+    law = cache(
+        ("law", *key),
+        lambda: build_law(
+            controller, nominal, exact, gains, P, model=model, rbf_input=rbf_input, seed=0,
+            options=law_options,
+        ),
+    )  # fmt: skip
+    return key, law
+
+
 def _parametric_parts(
     base, plant_spec, nominal_spec, controller, gains, P, *, model, rbf_input, seed, winch,
     cables, cache, law_options,
 ) -> Parts:  # fmt: skip
-    from cdpr_sym.control import build_law
     from cdpr_sym.parametric import ParametricModel, parameter_vector
     from cdpr_sym.sim.plant import Plant
 
@@ -174,22 +179,9 @@ def _parametric_parts(
             raise ValueError(f"the {what} robot differs from the base in more than its parameters")
     digest = base.digest()
     pm = cache(("parametric-model", digest), lambda: ParametricModel(base))
-    law_key = (
-        "parametric",
-        digest,
-        controller,
-        _hashable(dataclasses.asdict(gains)),
-        _hashable(P),
-        model,
-        rbf_input,
-        _hashable(law_options.as_dict()),
-    )
-    law = cache(
-        ("law", *law_key),
-        lambda: build_law(
-            controller, pm, pm, gains, P, model=model, rbf_input=rbf_input, seed=0,
-            options=law_options,
-        ),
+    law_key, law = _cached_law(
+        cache, ("parametric", digest), pm, pm, controller, gains, P, model, rbf_input,
+        law_options,
     )  # fmt: skip
     plant_key = ("parametric", digest, bool(winch))
     plant = cache(("plant", *plant_key), lambda: Plant(pm, winch=winch))
