@@ -293,6 +293,47 @@ class CTension:
         )
         return status.astype(np.int8), f, active, w_c, w_cm.transpose(0, 2, 1)
 
+    def tensions(
+        self,
+        q: np.ndarray,
+        qd: np.ndarray | None,
+        qdd: np.ndarray | None,
+        w_ext: np.ndarray | None,
+        objective: str = "midpoint",
+        threads: int | None = None,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """status (N,) int8, tensions (N, m), active (N, m), w_c (N, 6) and residual (N,) for N
+        states, without W (the lean batch of the user paths), split over threads
+        (:func:`cdpr_sym.threads.run_parts`; every pose computed as in one call)."""
+        from cdpr_sym.threads import run_parts
+
+        q = np.ascontiguousarray(q, dtype=float).reshape(-1, 6)
+        n, m = q.shape[0], self.spec.num_cables
+        args = [None if a is None else np.ascontiguousarray(a, float) for a in (qd, qdd, w_ext)]
+        f = np.empty((n, m))
+        residual = np.empty(n)
+        status = np.empty(n, dtype=np.intc)
+        active = np.empty((n, m), dtype=np.int8)
+        w_c = np.empty((n, 6))
+        code = {"midpoint": 0, "min-norm": 1}[objective]
+
+        def part(a: int, b: int) -> None:
+            self._batch(
+                b - a,
+                _ptr(q[a:b]),
+                *(None if x is None else _ptr(x[a:b]) for x in args),
+                code,
+                _ptr(f[a:b]),
+                _ptr(residual[a:b]),
+                _ptr(status[a:b], _IP),
+                _ptr(active[a:b], _BP),
+                _ptr(w_c[a:b]),
+                None,
+            )
+
+        run_parts(part, n, threads, min_size=512)
+        return status.astype(np.int8), f, active, w_c, residual
+
     def solve_qp(
         self,
         w_mat: np.ndarray,

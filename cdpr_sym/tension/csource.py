@@ -35,9 +35,16 @@ static int ct_chol_factor6(double *s) {
 }
 
 /* Cholesky solve of the SPD 6x6 system S x = b (S row-major, overwritten). 0 if S is PD. */
+static void ct_chol_solve6(const double *s, const double *b, double *x);
 static int ct_chol6(double *s, const double *b, double *x) {
-  int i, k;
   if (ct_chol_factor6(s) != 0) return -1;
+  ct_chol_solve6(s, b, x);
+  return 0;
+}
+
+/* x = S^-1 b from the Cholesky factor L (lower triangle of s, as ct_chol_factor6 leaves it). */
+static void ct_chol_solve6(const double *s, const double *b, double *x) {
+  int i, k;
   for (i = 0; i < 6; ++i) {
     double a = b[i];
     for (k = 0; k < i; ++k) a -= s[6 * i + k] * x[k];
@@ -48,7 +55,6 @@ static int ct_chol6(double *s, const double *b, double *x) {
     for (k = i + 1; k < 6; ++k) a -= s[6 * k + i] * x[k];
     x[i] = a / s[6 * i + i];
   }
-  return 0;
 }
 
 /* Smallest and largest eigenvalues of a symmetric 6x6 matrix (cyclic Jacobi). */
@@ -114,7 +120,8 @@ static int ct_accept(int m, const double *w_mat, const double *w, const double *
   return sqrt(res2) <= res_rtol * scale;
 }
 
-/* S = sum over free j of dinv_j W_j W_j^T */
+/* S = sum over free j of dinv_j W_j W_j^T: the lower triangle (each entry summed as
+   (dinv_j w_rj) w_cj, in the order of j), mirrored onto the upper one. */
 static void ct_gram(int m, const double *w, const double *dinv, const signed char *act,
                     double *s) {
   int j, r, c;
@@ -122,9 +129,13 @@ static void ct_gram(int m, const double *w, const double *dinv, const signed cha
   for (j = 0; j < m; ++j) {
     const double *wj = w + 6 * j;
     if (act[j] != 0) continue;
-    for (r = 0; r < 6; ++r)
-      for (c = 0; c < 6; ++c) s[6 * r + c] += dinv[j] * wj[r] * wj[c];
+    for (r = 0; r < 6; ++r) {
+      double a = dinv[j] * wj[r];
+      for (c = 0; c <= r; ++c) s[6 * r + c] += a * wj[c];
+    }
   }
+  for (r = 0; r < 6; ++r)
+    for (c = r + 1; c < 6; ++c) s[6 * r + c] = s[6 * c + r];
 }
 
 /* Work memory of ct_qp_work for m cables: 12 m doubles and 2 m flags, one allocation. */
@@ -175,8 +186,9 @@ static int ct_qp_work(int m, const double *w_mat, const double *wrench, const do
   double *lo = work, *hi = work + m, *d = work + 2 * m, *dinv = work + 3 * m;
   double *f0 = work + 4 * m, *f = work + 5 * m, *u = work + 6 * m, *z = work + 7 * m;
   double *r = work + 8 * m, *wt_nu = work + 9 * m, *ones = work + 10 * m, *base = work + 11 * m;
-  double w[6], s[36], rhs[6], lam[6], x[6], nu[6];
+  double w[6], s[36], rhs[6], lam[6], x[6], nu[6], chol[36];
   signed char *act = flags, *none = flags + m;
+  int chol_ok = 0;
   int i, j, k, p = -1, it = 0;
   double sp = 0.0, up = 0.0;
 
@@ -204,7 +216,7 @@ static int ct_qp_work(int m, const double *w_mat, const double *wrench, const do
   /* rank: eigenvalues of A = W W^T, after the sufficient test of rank_deficient():
      1 / tr A^-1 > 2 rtol^2 tr A (tr A^-1 = |L^-1|_F^2 from the Cholesky factor L) */
   {
-    double chol[36], trace = 0.0, inv_trace = 0.0;
+    double trace = 0.0, inv_trace = 0.0;
     int clear = 0;
     for (j = 0; j < m; ++j) {
       none[j] = 0;
@@ -213,7 +225,8 @@ static int ct_qp_work(int m, const double *w_mat, const double *wrench, const do
     ct_gram(m, w_mat, ones, none, s);
     for (i = 0; i < 6; ++i) trace += s[7 * i];
     memcpy(chol, s, sizeof chol);
-    if (ct_chol_factor6(chol) == 0) {
+    chol_ok = ct_chol_factor6(chol) == 0;
+    if (chol_ok) {
       double linv[36];
       int c, r2;
       memset(linv, 0, sizeof linv);
@@ -232,13 +245,20 @@ static int ct_qp_work(int m, const double *w_mat, const double *wrench, const do
       if (lmin <= (CT_RANK_RTOL * CT_RANK_RTOL) * (lmax > 1e-300 ? lmax : 1e-300)) return 2;
     }
   }
-  /* equality-constrained minimum */
-  ct_gram(m, w_mat, dinv, act, s);
+  /* equality-constrained minimum; with equal weights (dinv all 1) its matrix is the one of
+     the rank test, whose Cholesky factor is then used again (the same numbers) */
   for (i = 0; i < 6; ++i) {
     rhs[i] = w[i];
     for (j = 0; j < m; ++j) rhs[i] -= w_mat[i + 6 * j] * f0[j];
   }
-  if (ct_chol6(s, rhs, lam) != 0) return -1;
+  for (j = 0; j < m && dinv[j] == 1.0; ++j) {
+  }
+  if (j == m && chol_ok) {
+    ct_chol_solve6(chol, rhs, lam);
+  } else {
+    ct_gram(m, w_mat, dinv, act, s);
+    if (ct_chol6(s, rhs, lam) != 0) return -1;
+  }
   for (j = 0; j < m; ++j) {
     double a = 0.0;
     for (i = 0; i < 6; ++i) a += w_mat[i + 6 * j] * lam[i];

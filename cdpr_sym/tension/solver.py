@@ -18,8 +18,9 @@ Methods (``method=``):
     and every result's ``method`` name the method used.
 
 Every method returns a :class:`~cdpr_sym.tension.problem.TensionResult` whose residual
-|W f - w_c| is computed here, the same way for all of them, and every answer it calls optimal
-has passed :func:`~cdpr_sym.tension.problem.check_solution` here: tensions within
+|W f - w_c| is computed the same way for all of them, and every answer it calls optimal has
+passed :func:`~cdpr_sym.tension.problem.check_solution` here (method ``c``: the same test in
+C, ``ct_accept``, on the C solver's own W and w_c): tensions within
 BOUND_RTOL = 1e-7 fscale of the limits (then clipped onto them) and
 |W f - w_c| <= RES_RTOL max(|w_c|, |m g|), RES_RTOL = 1e-6. An answer that fails, or a solver
 that stops (iteration limit, breakdown), is retried by the next method (C -> fast -> reference)
@@ -124,6 +125,8 @@ class TensionSolver:
         self._cable_wrench: CableWrench | None = None
         self._reference = None
         self._c = None
+        #: Threads of the C batch (:func:`cdpr_sym.threads.thread_count`: None = the CPUs).
+        self.threads: int | None = None
 
     # -- what the cables must supply --------------------------------------------------------
 
@@ -280,10 +283,8 @@ class TensionSolver:
         f: np.ndarray,
         active: np.ndarray,
         info: dict[str, Any],
-        accepted: np.ndarray | None = None,
     ) -> TensionResult:
-        """The result of a solve; ``accepted`` marks optimal rows whose (clipped) f has
-        already passed :func:`check_solution` (not checked twice)."""
+        """The result of a solve: every optimal answer through :func:`check_solution`."""
         spec = self.spec
         status = np.asarray(status, dtype=np.int8).copy()
         reasons = np.full(status.shape[0], "", dtype=object)
@@ -298,10 +299,7 @@ class TensionSolver:
             "boundary of the feasible set within the tolerance 1e-9 fscale, or badly "
             "conditioned)"
         )
-        good = status == OPTIMAL
-        if accepted is not None:
-            good &= ~accepted
-        good = np.flatnonzero(good)
+        good = np.flatnonzero(status == OPTIMAL)
         f = np.array(f, dtype=float)
         active = np.array(active, dtype=np.int8)
         if good.size:
@@ -374,34 +372,47 @@ class TensionSolver:
                 self.method = "fast"  # auto: no usable compiler after all
                 return self.solve(q, qd, qdd, w_ext)  # q is (N, 6) here: a batch result
         n = q.shape[0]
-        status, f, active, w_c, w_mat = self._c.solve(
-            q,
-            None if qd is None else rows6(qd, n, "qd"),
-            None if qdd is None else rows6(qdd, n, "qdd"),
-            None if w_ext is None else rows6(w_ext, n, "w_ext"),
-            self.objective.name,
+        qd, qdd, w_ext = (
+            None if v is None else rows6(v, n, name)
+            for v, name in ((qd, "qd"), (qdd, "qdd"), (w_ext, "w_ext"))
         )
-        info: dict[str, Any] = {}
-        # rows the C solver leaves undecided (status < 0, see csolver) or answers that fail
-        # the acceptance test go to the numpy solver (and from there to the reference one)
-        # (checked once here: the rows that pass keep their clipped f in _result)
-        redo = status < 0
-        accepted = np.zeros(n, dtype=bool)
-        good = np.flatnonzero(status == OPTIMAL)
-        if good.size:
-            sel = slice(None) if good.size == n else good  # no copy of W when all are good
-            fc, ok, _ = check_solution(
-                w_mat[sel], w_c[sel], f[sel], self.spec.fmin, self.spec.fmax, self.floor
-            )
-            f[good] = fc
-            redo[good[~ok]] = True
-            accepted[good[ok]] = True
-        rows = np.flatnonzero(redo & ~euler_singular(q))
-        info["fallback"] = int(rows.size)
+        # the lean batch: no W out, split over threads; an optimal row (status 0) has passed
+        # the acceptance test of check_solution in C (ct_accept: the same tolerances), with f
+        # clipped onto the limits and the residual |W f - w_c| computed there
+        status, f, active, w_c, residual = self._c.tensions(
+            q, qd, qdd, w_ext, self.objective.name, self.threads
+        )
+        # rows the C solver leaves undecided (status < 0: see csolver, including answers that
+        # failed ct_accept) go to the numpy solver and from there to the reference one, on
+        # W and w_c of the CasADi model
+        rows = np.flatnonzero((status < 0) & ~euler_singular(q))
+        info: dict[str, Any] = {"fallback": int(rows.size)}
+        reasons = None
         if rows.size:
-            st, fs, act = self._fast(w_mat[rows], w_c[rows], {})
-            status[rows], f[rows], active[rows] = st, fs, act
-        result = self._result(w_mat, w_c, status, f, active, info, accepted)
+            pick = [None if v is None else v[rows] for v in (qd, qdd, w_ext)]
+            w_mat, wc = self.cable_wrench(q[rows], *pick)
+            st, fs, act = self._fast(w_mat, wc, {})
+            sub = self._result(w_mat, wc, st, fs, act, info)
+            status[rows], f[rows], active[rows] = sub.status, sub.tensions, sub.active
+            residual[rows], w_c[rows] = sub.residual, wc
+            if sub.singular_reason is not None:
+                reasons = np.full(n, "", dtype=object)
+                reasons[rows] = sub.singular_reason
+        status[status < 0] = NOT_CONVERGED  # (Euler-singular rows are marked below)
+        optimal = status == OPTIMAL
+        # binding limits of optimal rows from the tensions, the same rule for every method
+        active = np.where(optimal[:, None], _binding(f, self.spec.fmin, self.spec.fmax), active)
+        result = TensionResult(
+            status=status,
+            tensions=f,
+            residual=residual,
+            wrench=w_c,
+            active=active,
+            method=self.method,
+            objective=self.objective.name,
+            info=info,
+            singular_reason=reasons,
+        )
         self._mark_euler(result, q)
         return result
 

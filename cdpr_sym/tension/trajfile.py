@@ -141,13 +141,28 @@ def first_bad_value(header: list[str], data: np.ndarray) -> tuple[int, int, str]
     return k, j, f"a magnitude at most {BOUND[header[j]]:g}"
 
 
+def columns_ok(header: list[str], columns: list[np.ndarray]) -> bool:
+    """Whether every value of every column is finite and within its bound (column by column,
+    without a 2-D copy; :func:`first_bad_value` finds the first bad one)."""
+    for name, column in zip(header, columns, strict=True):
+        with np.errstate(invalid="ignore"):
+            if not np.all(np.abs(column) <= BOUND[name]):  # false for NaN too
+                return False
+    return True
+
+
 def assemble(
-    path: Path, header: list[str], data: np.ndarray, lines: np.ndarray, unit: str = "line"
+    path: Path,
+    header: list[str],
+    data: np.ndarray | list[np.ndarray],
+    lines: np.ndarray,
+    unit: str = "line",
 ) -> Trajectory:
-    """The trajectory of checked values (N, columns), with t checked to increase strictly and
-    enough samples for missing derivatives."""
+    """The trajectory of checked values, (N, columns) or one (N,) array per column, with t
+    checked to increase strictly and enough samples for missing derivatives."""
     index, groups = check_columns(f"{path}: {unit} 1" if unit == "line" else str(path), header)
-    t = data[:, index["t"]]
+    columns = list(data.T) if isinstance(data, np.ndarray) else data
+    t = np.asarray(columns[index["t"]], dtype=float)
     steps = np.flatnonzero(~(t[1:] > t[:-1]))
     if steps.size:
         k = int(steps[0]) + 1
@@ -155,15 +170,19 @@ def assemble(
             f"{path}: {unit} {lines[k]}: t = {t[k]:g} is not greater than the previous "
             f"t = {t[k - 1]:g} (t must increase strictly)"
         )
-    q = data[:, [index[c] for c in POSE]]
-    qd = data[:, [index[c] for c in RATES]] if groups["rates"] else None
-    qdd = data[:, [index[c] for c in ACCELERATIONS]] if groups["accelerations"] else None
+
+    def group(names: tuple[str, ...]) -> np.ndarray:
+        return np.column_stack([columns[index[c]] for c in names])
+
+    q = group(POSE)
+    qd = group(RATES) if groups["rates"] else None
+    qdd = group(ACCELERATIONS) if groups["accelerations"] else None
     if (qd is None or qdd is None) and t.size < 3:
         raise InputError(
             f"{path}: {t.size} sample(s): at least 3 are needed to compute the missing "
             "derivatives (or give the xd..psid and xdd..psidd columns)"
         )
-    return Trajectory(t, q, qd, qdd, np.asarray(lines))
+    return Trajectory(np.ascontiguousarray(t), q, qd, qdd, np.asarray(lines))
 
 
 # -- CSV ------------------------------------------------------------------------------------
@@ -183,12 +202,14 @@ def read_csv(path: str | Path) -> Trajectory:
     path = Path(path)
     what = f"reading the trajectory {path}"
     raw = _regular_bytes(path, _READ_WHOLE)
+    newlines = None
     if raw is None:  # large, not a regular file, or unreadable: counted in blocks
         check_memory(count_lines(path) * BYTES_PER_LINE, what)
         raw = _regular_bytes(path)
     else:  # the memory guard of the checking reader, which may be needed
-        check_memory((raw.count(b"\n") + 1) * BYTES_PER_LINE, what)
-    fast = None if raw is None else _read_csv_fast(path, raw)
+        newlines = raw.count(b"\n")
+        check_memory((newlines + 1) * BYTES_PER_LINE, what)
+    fast = None if raw is None else _read_csv_fast(path, raw, newlines)
     return fast if fast is not None else read_checked(path)
 
 
@@ -212,14 +233,20 @@ def _regular_bytes(path: Path, limit: int | None = None) -> bytes | None:
         return None
 
 
-def _read_csv_fast(path: Path, raw: bytes) -> Trajectory | None:
-    """The trajectory of a well-formed CSV by pyarrow, or None for anything the checking reader
+def _read_csv_fast(path: Path, raw: bytes, newlines: int | None = None) -> Trajectory | None:
+    """The trajectory of a well-formed CSV by pyarrow (parsing in blocks on
+    :func:`cdpr_sym.threads.thread_count` threads), or None for anything the checking reader
     must look at: a header that is not plain names, a parse or conversion error, a line
     structure other than one sample per line (blank lines, lone CR, quoted line breaks), a
-    value that is not finite or is beyond its bound, t not increasing, too few samples."""
+    value that is not finite or is beyond its bound, t not increasing, too few samples.
+    ``newlines``: the count of b"\\n" in ``raw`` when known."""
     import pyarrow as pa
     import pyarrow.csv as pacsv
 
+    from cdpr_sym.threads import thread_count
+
+    if newlines is None:
+        newlines = raw.count(b"\n")
     body = raw[3:] if raw.startswith(b"\xef\xbb\xbf") else raw
     end = body.find(b"\n")
     try:
@@ -237,7 +264,10 @@ def _read_csv_fast(path: Path, raw: bytes) -> Trajectory | None:
         table = pacsv.read_csv(
             pa.BufferReader(body),
             read_options=pacsv.ReadOptions(
-                column_names=header, skip_rows=1, use_threads=False, block_size=1 << 26
+                column_names=header,
+                skip_rows=1,
+                use_threads=thread_count() > 1,
+                block_size=1 << 21,
             ),
             parse_options=pacsv.ParseOptions(newlines_in_values=False, ignore_empty_lines=False),
             convert_options=convert,
@@ -245,15 +275,15 @@ def _read_csv_fast(path: Path, raw: bytes) -> Trajectory | None:
     except (pa.ArrowException, ValueError):
         return None
     n = table.num_rows
-    if n == 0 or body.count(b"\n") + (0 if body.endswith(b"\n") else 1) != n + 1:
+    if n == 0 or newlines + (0 if body.endswith(b"\n") else 1) != n + 1:
         return None  # blank lines, quoted line breaks: let the csv module decide
     if b"\r" in body and body.count(b"\r") != body.count(b"\r\n"):
         return None  # lone carriage returns
-    data = np.column_stack([table.column(i).to_numpy() for i in range(len(header))])
-    if first_bad_value(header, data) is not None:
+    columns = [table.column(i).to_numpy() for i in range(len(header))]
+    if not columns_ok(header, columns):
         return None
     try:
-        return assemble(path, header, data, np.arange(2, n + 2))
+        return assemble(path, header, columns, np.arange(2, n + 2))
     except InputError:
         return None
 
@@ -282,17 +312,27 @@ def _table(t: np.ndarray, result: TensionResult):  # noqa: ANN202 - a pyarrow.Ta
 
 def write_csv(path: str | Path, t: np.ndarray, result: TensionResult) -> None:
     """Write ``t,status,f1..fm,residual`` as CSV (floats in shortest round-trip form, ``nan``
-    where not optimal), atomically."""
+    where not optimal), atomically. The rows are formatted by pyarrow in contiguous parts on
+    :func:`cdpr_sym.threads.thread_count` threads and written in order."""
     import pyarrow as pa
     import pyarrow.csv as pacsv
 
+    from cdpr_sym.threads import run_parts
+
     table = _table(t, result)
-    sink = pa.BufferOutputStream()
     options = pacsv.WriteOptions(include_header=False, quoting_style="none")
-    pacsv.write_csv(table, sink, options)
+    parts: dict[int, bytes] = {}
+
+    def part(a: int, b: int) -> None:
+        sink = pa.BufferOutputStream()
+        pacsv.write_csv(table.slice(a, b - a), sink, options)
+        parts[a] = sink.getvalue()
+
+    run_parts(part, table.num_rows, min_size=4096)
     with atomic_path(Path(path), "out") as tmp, tmp.open("wb") as handle:
         handle.write((",".join(table.column_names) + "\n").encode("ascii"))
-        handle.write(sink.getvalue().to_pybytes())
+        for start in sorted(parts):
+            handle.write(parts[start])
 
 
 def write_parquet(path: str | Path, t: np.ndarray, result: TensionResult) -> None:

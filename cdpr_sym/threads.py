@@ -1,0 +1,95 @@
+"""Work split over threads: the batch cores that release the GIL (ctypes calls, pyarrow).
+
+One process-wide pool of worker threads, started on first use. :func:`run_parts` cuts the
+index range ``0..n`` into contiguous parts and runs a function on each, the first in the
+calling thread; it returns when every part is done and re-raises the first error. The parts
+write disjoint slices of preallocated arrays, so the result does not depend on the number of
+threads (every pose is computed by the same code on the same inputs).
+
+The number of threads is :func:`thread_count`: the ``CDPR_SYM_THREADS`` environment variable
+when set (1 = no threads), else the CPUs this process may run on.
+
+>>> import numpy as np
+>>> out = np.zeros(10)
+>>> def part(a, b):
+...     out[a:b] = np.arange(a, b)
+>>> run_parts(part, 10, threads=3, min_size=2)
+>>> out.tolist() == list(range(10))
+True
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
+
+__all__ = ["thread_count", "split_range", "run_parts"]
+
+_POOL: ThreadPoolExecutor | None = None
+_POOL_SIZE = 0
+_LOCK = threading.Lock()
+
+
+def thread_count(requested: int | None = None) -> int:
+    """Threads to use: ``requested`` when given, else ``CDPR_SYM_THREADS``, else the CPUs
+    available to this process (at least 1)."""
+    if requested is not None:
+        return max(1, int(requested))
+    env = os.environ.get("CDPR_SYM_THREADS", "").strip()
+    if env.isdigit() and int(env) > 0:
+        return int(env)
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def split_range(n: int, threads: int, min_size: int) -> list[tuple[int, int]]:
+    """``0..n`` in at most ``threads`` contiguous parts of at least ``min_size`` (one part when
+    ``n`` is small), as (start, stop) pairs of nearly equal length.
+
+    >>> split_range(10, 3, 2)
+    [(0, 3), (3, 6), (6, 10)]
+    >>> split_range(10, 3, 8)
+    [(0, 10)]
+    """
+    k = max(1, min(threads, n // max(1, min_size)))
+    bounds = [n * i // k for i in range(k + 1)]
+    return list(zip(bounds[:-1], bounds[1:], strict=True))
+
+
+def _pool(size: int) -> ThreadPoolExecutor:
+    global _POOL, _POOL_SIZE
+    with _LOCK:
+        if _POOL is None or _POOL_SIZE < size:
+            if _POOL is not None:
+                _POOL.shutdown(wait=False)
+            _POOL = ThreadPoolExecutor(size, thread_name_prefix="cdpr-sym")
+            _POOL_SIZE = size
+        return _POOL
+
+
+def run_parts(
+    fn: Callable[[int, int], None], n: int, threads: int | None = None, min_size: int = 1024
+) -> None:
+    """Run ``fn(start, stop)`` on the parts of :func:`split_range` (``threads`` from
+    :func:`thread_count`), the first part in the calling thread; re-raise the first error."""
+    parts = split_range(n, thread_count(threads), min_size)
+    if len(parts) == 1:
+        fn(0, n)
+        return
+    pool = _pool(len(parts) - 1)
+    futures = [pool.submit(fn, a, b) for a, b in parts[1:]]
+    error: BaseException | None = None
+    try:
+        fn(*parts[0])
+    except BaseException as exc:  # noqa: BLE001 - re-raised after the other parts end
+        error = exc
+    for future in futures:
+        exc = future.exception()
+        if exc is not None and error is None:
+            error = exc
+    if error is not None:
+        raise error
