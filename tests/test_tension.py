@@ -89,6 +89,21 @@ def test_numpy_wrench_matrix_and_static_wrench_match_the_model(name: str) -> Non
 
 
 @pytest.mark.parametrize("name", builtin_names())
+@pytest.mark.parametrize("n", [1, 7, 5000])
+def test_wrench_matrices_are_bitwise_the_einsum_and_cross_formula(name: str, n: int) -> None:
+    """The component-wise W(q) keeps the rounding of the formula it replaced (every tension
+    answer downstream stays the same to the bit)."""
+    spec = load_robot(name)
+    q = random_poses(spec, n, seed=4)
+    rot = problem.rotations(q[:, 3:6])
+    rb = np.einsum("nij,kj->nki", rot, spec.attachments)
+    vec = q[:, None, 0:3] - spec.anchors[None, :, :] + rb
+    unit = vec / np.linalg.norm(vec, axis=2, keepdims=True)
+    expected = np.concatenate([-unit, -np.cross(rb, unit)], axis=2).transpose(0, 2, 1)
+    assert np.array_equal(problem.wrench_matrices(spec, q), expected)
+
+
+@pytest.mark.parametrize("name", builtin_names())
 def test_cable_wrench_is_the_design_formula(name: str) -> None:
     """w_c = H^-T (M q'' + C q' + G) - w_ext, from the model's numpy conveniences."""
     spec = load_robot(name)

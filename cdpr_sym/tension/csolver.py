@@ -343,11 +343,15 @@ class CTension:
         weights: np.ndarray,
         reference: np.ndarray,
         tol: float = TOL,
+        threads: int | None = None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """The generic C QP on given W (N, 6, m) and w (N, 6) (one C call for the batch):
-        status, f, active, iterations. The robot's m need not be this m."""
+        """The generic C QP on given W (N, 6, m) and w (N, 6): status, f, active, iterations.
+        The robot's m need not be this m. The batch is split over ``threads``
+        (:func:`cdpr_sym.threads.run_parts`; every problem solved as in one call)."""
+        from cdpr_sym.threads import run_parts
+
         n, _, m = w_mat.shape
-        wcm = np.ascontiguousarray(np.asarray(w_mat, dtype=float).transpose(0, 2, 1))
+        w_mat = np.asarray(w_mat, dtype=float)
         wr = np.ascontiguousarray(wrench, dtype=float).reshape(n, 6)
         vecs = [
             np.ascontiguousarray(np.broadcast_to(np.asarray(v, dtype=float), (m,)))
@@ -357,17 +361,22 @@ class CTension:
         active = np.empty((n, m), dtype=np.int8)
         iters = np.empty(n, dtype=np.intc)
         status = np.empty(n, dtype=np.intc)
-        self._qp_batch(
-            n,
-            m,
-            _ptr(wcm),
-            _ptr(wr),
-            *(_ptr(v) for v in vecs),
-            tol,
-            _ptr(f),
-            _ptr(active, _BP),
-            _ptr(iters, _IP),
-            _ptr(status, _IP),
-        )
+
+        def part(a: int, b: int) -> None:
+            wcm = np.ascontiguousarray(w_mat[a:b].transpose(0, 2, 1))  # column-major 6 x m
+            self._qp_batch(
+                b - a,
+                m,
+                _ptr(wcm),
+                _ptr(wr[a:b]),
+                *(_ptr(v) for v in vecs),
+                tol,
+                _ptr(f[a:b]),
+                _ptr(active[a:b], _BP),
+                _ptr(iters[a:b], _IP),
+                _ptr(status[a:b], _IP),
+            )
+
+        run_parts(part, n, threads, min_size=512)
         status = status.astype(np.int8)
         return status, f, active, iters

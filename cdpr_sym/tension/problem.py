@@ -296,12 +296,22 @@ def wrench_matrices(spec: RobotSpec, q: np.ndarray) -> np.ndarray:
     """
     q = as_poses(q)
     rot = rotations(q[:, 3:6])
-    rb = np.einsum("nij,kj->nki", rot, spec.attachments)  # (N, m, 3)
-    vec = q[:, None, 0:3] - spec.anchors[None, :, :] + rb
-    unit = vec / np.linalg.norm(vec, axis=2, keepdims=True)
+    a, b = spec.anchors, spec.attachments
+    # component by component on (N, m) arrays, 2-3x faster than einsum and np.cross; the
+    # same operations in the same order as those (R b summed as (r_0 b_0 + r_2 b_2) + r_1 b_1,
+    # as numpy's einsum does; |l| as sqrt of the sum of squares; l / |l|), so the same W to
+    # the bit on every robot and batch size tried (tests/test_tension.py)
+    r = [[rot[:, i, j, None] for j in range(3)] for i in range(3)]
+    rb = [(r[i][0] * b[:, 0] + r[i][2] * b[:, 2]) + r[i][1] * b[:, 1] for i in range(3)]
+    vec = [(q[:, i, None] - a[:, i]) + rb[i] for i in range(3)]
+    norm = np.sqrt(vec[0] * vec[0] + vec[1] * vec[1] + vec[2] * vec[2])
+    u = [v / norm for v in vec]
     w = np.empty((q.shape[0], 6, spec.num_cables))
-    w[:, 0:3, :] = -unit.transpose(0, 2, 1)
-    w[:, 3:6, :] = -np.cross(rb, unit).transpose(0, 2, 1)
+    for k in range(3):
+        np.negative(u[k], out=w[:, k])
+    w[:, 3] = -(rb[1] * u[2] - rb[2] * u[1])  # -(R b_i) x S_i
+    w[:, 4] = -(rb[2] * u[0] - rb[0] * u[2])
+    w[:, 5] = -(rb[0] * u[1] - rb[1] * u[0])
     return w
 
 

@@ -182,28 +182,37 @@ def _closure(spec: RobotSpec, poses: np.ndarray, method: str) -> np.ndarray:
     each optimal answer checked by :func:`~cdpr_sym.tension.structure.closure_certificate`;
     the poses it leaves undecided or whose answer fails the check go the numpy way (its QP and
     certificate, then the LP)."""
-    w_mat = wrench_matrices(spec, poses)
     if method != "c":
-        return wrench_closure(w_mat)
+        return wrench_closure(wrench_matrices(spec, poses))
     from cdpr_sym.errors import CdprError
     from cdpr_sym.tension.csolver import CTension
     from cdpr_sym.tension.structure import CLOSURE_RATIO, closure_certificate
+    from cdpr_sym.threads import run_parts
 
     key = (_digest(spec), "c-qp")
     try:
         if key not in _SOLVERS:
             _SOLVERS[key] = CTension(spec)
-        m = spec.num_cables
-        n = w_mat.shape[0]
-        status, f, _, _ = _SOLVERS[key].solve_qp(
-            w_mat, np.zeros((n, 6)), np.ones(m), np.full(m, CLOSURE_RATIO), np.ones(m), np.zeros(m)
-        )
     except (CdprError, OSError):  # no working compiler after all: the numpy path
         _SOLVERS.pop(key, None)
-        return wrench_closure(w_mat)
+        return wrench_closure(wrench_matrices(spec, poses))
+    solver = _SOLVERS[key]
+    m, n = spec.num_cables, poses.shape[0]
+    lo, hi, ones, zeros = np.ones(m), np.full(m, CLOSURE_RATIO), np.ones(m), np.zeros(m)
+    w_mat = np.empty((n, 6, m))
+    status = np.empty(n, dtype=np.int8)
     out = np.zeros(n, dtype=bool)
-    good = np.flatnonzero(status == OPTIMAL)
-    out[good] = closure_certificate(w_mat[good], f[good], CLOSURE_RATIO)
+
+    def part(a: int, b: int) -> None:  # W, the QP and the check of each part on its thread
+        w_mat[a:b] = wrench_matrices(spec, poses[a:b])
+        st, f, _, _ = solver.solve_qp(
+            w_mat[a:b], np.zeros((b - a, 6)), lo, hi, ones, zeros, threads=1
+        )
+        status[a:b] = st
+        good = np.flatnonzero(st == OPTIMAL)
+        out[a + good] = closure_certificate(w_mat[a + good], f[good], CLOSURE_RATIO)
+
+    run_parts(part, n, min_size=512)
     redo = np.flatnonzero((status < 0) | ((status == OPTIMAL) & ~out))
     if redo.size:  # the numpy path (its QP, certificate, then the LP) on the few left
         out[redo] = wrench_closure(w_mat[redo])
