@@ -16,9 +16,12 @@ out.csv`` as a subprocess on a figure eight of cdpr_sym.motion with --command-po
 (default 40,000), minus the same command on a file holding its first sample (start-up: Python,
 imports, the robot, the C library from the cache), per pose. Against, in the same run: the
 previous path (the cell-by-cell reader, the numpy solver, ``repr`` per value on writing; this
-script with ``--old-command IN OUT``, a copy of that code), ``--method fast`` (numpy solver, new
-I/O), Parquet in and out, and the generated core ``<name>_tension_batch`` on the same states
-in-process. Before timing, the outputs are compared: same status on every row, tensions to
+script with ``--old-command IN OUT``, a copy of that code), the command on one thread
+(``CDPR_SYM_THREADS=1``; by default it parses, solves and formats on every CPU, see
+:mod:`cdpr_sym.threads`), ``--method fast`` (numpy solver, new I/O), Parquet in and out, and
+the generated core ``<name>_tension_batch`` on the same states in-process, on one thread
+(with W out, as the command used it before) and without W on every CPU (as the command now
+calls it). Before timing, the outputs are compared: same status on every row, tensions to
 1e-9 fmax.
 
 Options: --poses N (batch size of fast and C, default 10000), --reference-poses N (default 300),
@@ -43,6 +46,7 @@ from cdpr_sym.robot import RobotSpec, load_robot
 from cdpr_sym.tension import TensionSolver
 from cdpr_sym.tension.csolver import CTension
 from cdpr_sym.tension.reference import solve_clarabel
+from cdpr_sym.threads import thread_count
 from cdpr_sym.timing import best_time
 
 
@@ -176,14 +180,15 @@ def old_command(src: str, dst: str) -> None:
             )
 
 
-def _wall(argv: list[str]) -> tuple[float, float]:
-    """Wall time and CPU time (user + sys) of a subprocess [s] (it must succeed). The CPU time
-    is less sensitive to other jobs on the machine than the wall time."""
+def _wall(argv: list[str], env: dict[str, str] | None = None) -> tuple[float, float]:
+    """Wall time and CPU time (user + sys) of a subprocess [s] (it must succeed), with ``env``
+    added to its environment. The CPU time is less sensitive to other jobs on the machine
+    than the wall time."""
     import resource
 
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
-    subprocess.run(argv, check=True, capture_output=True)
+    subprocess.run(argv, check=True, capture_output=True, env={**os.environ, **(env or {})})
     wall = time.perf_counter() - start
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime
@@ -226,6 +231,7 @@ def command_rows(n: int, repeat: int, folder: Path) -> tuple[int, list[tuple]]:
     old = [sys.executable, __file__, "--old-command"]
     paths = {
         "new": (cli + ["--trajectory"], "in.csv", "one.csv", "new.csv", []),
+        "new1": (cli + ["--trajectory"], "in.csv", "one.csv", "new1.csv", []),
         "fast": (cli + ["--trajectory"], "in.csv", "one.csv", "fast.csv", ["--method", "fast"]),
         "parquet": (cli + ["--trajectory"], "in.parquet", "one.parquet", "new.parquet", []),
         "old": (old, "in.csv", "one.csv", "old.csv", []),
@@ -241,7 +247,7 @@ def command_rows(n: int, repeat: int, folder: Path) -> tuple[int, list[tuple]]:
         subprocess.run(argv(key, src, dst), check=True, capture_output=True)
     ref_status, ref_f = _read_out(folder / "old.csv")
     fmax = float(spec.fmax.max())
-    for key in ("new", "fast", "parquet"):
+    for key in ("new", "new1", "fast", "parquet"):
         status, f = _read_out(folder / paths[key][3])
         assert np.array_equal(status, ref_status), f"{key}: statuses differ from the old path"
         ok = ref_status == "optimal"
@@ -256,8 +262,10 @@ def command_rows(n: int, repeat: int, folder: Path) -> tuple[int, list[tuple]]:
     per_pose = {}
     for key, (_, src, small, dst, _) in paths.items():
         # the whole file and its first sample alternately (the load drifts), best of each
+        env = {"CDPR_SYM_THREADS": "1"} if key == "new1" else None
         pairs = [
-            (_wall(argv(key, src, dst)), _wall(argv(key, small, "s-" + dst))) for _ in range(repeat)
+            (_wall(argv(key, src, dst), env), _wall(argv(key, small, "s-" + dst), env))
+            for _ in range(repeat)
         ]
         full, start = min(p[0][0] for p in pairs), min(p[1][0] for p in pairs)
         cpu = min(p[0][1] for p in pairs) - min(p[1][1] for p in pairs)
@@ -267,6 +275,7 @@ def command_rows(n: int, repeat: int, folder: Path) -> tuple[int, list[tuple]]:
     traj = read_csv(big)
     ctension = CTension(spec)
     core = best_time(lambda: ctension.solve(traj.q, traj.qd, traj.qdd, None, "midpoint"), 5) / n
+    core_all = best_time(lambda: ctension.tensions(traj.q, traj.qd, traj.qdd, None), 5) / n
     solver = TensionSolver(spec, method="auto")
     solved = solve_trajectory(solver, traj.t, traj.q, traj.qd, traj.qdd)
     parts = {
@@ -276,9 +285,11 @@ def command_rows(n: int, repeat: int, folder: Path) -> tuple[int, list[tuple]]:
         "write": best_time(lambda: write_tensions(folder / "w.csv", traj.t, solved.result), 5) / n,
     }
     t_old = per_pose["old"][0]
+    cpus = thread_count()
     rows = [
         ("previous path (csv + float, numpy solver, repr)", per_pose["old"]),
-        ("tension --trajectory in.csv --out out.csv (default: C)", per_pose["new"]),
+        (f"tension --trajectory in.csv --out out.csv (C, {cpus} threads)", per_pose["new"]),
+        ("same, 1 thread (CDPR_SYM_THREADS=1)", per_pose["new1"]),
         ("same, --method fast", per_pose["fast"]),
         ("same, in.parquet --out out.parquet", per_pose["parquet"]),
     ]
@@ -287,16 +298,11 @@ def command_rows(n: int, repeat: int, folder: Path) -> tuple[int, list[tuple]]:
         (label, t, f"{1e6 * cpu:.2f}", f"{start:.2f}", f"{t_old / t:.1f}x", f"{cpu_old / cpu:.1f}x")
         for label, (t, start, cpu) in rows
     ]
-    out.append(
-        (
-            "generated core ipanema2_tension_batch, in-process",
-            core,
-            "-",
-            "-",
-            f"{t_old / core:.0f}x",
-            "-",
-        )
-    )
+    for label, t in (
+        ("generated core ipanema2_tension_batch, in-process, 1 thread", core),
+        (f"same core without W out (CTension.tensions), {cpus} threads", core_all),
+    ):
+        out.append((label, t, "-", "-", f"{t_old / t:.0f}x", "-"))
     for key, label in (
         ("read", "in-process part: read_csv (pyarrow + numpy checks)"),
         ("solve", "in-process part: solve_trajectory, method c (with the acceptance test)"),

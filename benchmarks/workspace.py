@@ -7,11 +7,13 @@ R = Rz(psi) Ry(phi) Rx(theta), so the orientation is converted through R (theta 
 atan2(R32, R33), phi = -asin(R31), psi = atan2(R21, R11): 0.55051, -0.49490, -0.19854 rad)
 and the same criterion is run on the same grid: the CASPR rows compare like with like.
 
-Rows (single process unless said; wall time of the whole call, best of --repeat):
+Rows (single process unless said, on all CPUs' threads (:mod:`cdpr_sym.threads`) unless
+said; wall time of the whole call, best of --repeat):
 
-* wrench-closure at CASPR's orientation: :func:`cdpr_sym.tension.workspace.compute`, and the
-  command ``cdpr-sym workspace ... --criterion wrench-closure`` end to end (in-process
-  ``main``, argument parsing to the printed JSON);
+* wrench-closure at CASPR's orientation: :func:`cdpr_sym.tension.workspace.compute` on one
+  thread (``CDPR_SYM_THREADS=1``) and on all, and the command ``cdpr-sym workspace ...
+  --criterion wrench-closure`` end to end (in-process ``main``, argument parsing to the
+  printed JSON);
 * each criterion at orientation 0 through :func:`cdpr_sym.workspace.grid.evaluate` (the
   command's path): wrench-feasible and wrench-closure with the C solver (the command's choice
   where ``cc`` exists) and with the numpy solver, interference (8 cables of 5 mm), capacity
@@ -43,6 +45,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import linprog
 
+from cdpr_sym import threads
 from cdpr_sym.cli import main as cli_main
 from cdpr_sym.interference import Interference
 from cdpr_sym.robot import load_robot
@@ -116,7 +119,20 @@ def main() -> None:
     argv += ["--orientation", *(repr(float(v)) for v in ours), "--json"]
     t_wc_cli, doc = best_of(args.repeat, lambda: run_cli(argv))
     assert doc["inside"] == closure.count, (doc["inside"], closure.count)
-    rows.append(("wrench-closure at CASPR's (30, -30, 5) deg", "compute, 1 process", t_wc / n))
+    os.environ["CDPR_SYM_THREADS"] = "1"
+    try:
+        t_wc1, closure1 = best_of(
+            args.repeat,
+            lambda: workspace.compute(
+                spec, x, y, z, orientation=ours, criterion="wrench-closure", processes=1
+            ),
+        )
+    finally:
+        del os.environ["CDPR_SYM_THREADS"]
+    assert np.array_equal(closure1.inside, closure.inside), "1 thread and threads differ"
+    label = "wrench-closure at CASPR's (30, -30, 5) deg"
+    rows.append((label, "compute, 1 process, 1 thread", t_wc1 / n))
+    rows.append((label, f"compute, 1 process, {threads.thread_count()} threads", t_wc / n))
     rows.append(
         ("wrench-closure at CASPR's (30, -30, 5) deg", "cdpr-sym workspace --json", t_wc_cli / n)
     )

@@ -112,6 +112,11 @@ def main(argv: list[str] | None = None) -> int:
     names = {m.removesuffix("_cmd") for m in COMMAND_MODULES}
     _COMMAND_GUESS = next((w for w in words if w in names), None)
     common.JSON_PRINTED = False
+    # pyarrow (trajectory files, Parquet, the sweep) allocates through the C library's malloc
+    # in this process unless the user chose a pool: its default (mimalloc) maps fresh huge
+    # pages for the parts formatted and parsed on threads, which costs more than it saves
+    # here (benchmarks/tension.py); read by pyarrow when it is first imported
+    os.environ.setdefault("ARROW_DEFAULT_MEMORY_POOL", "system")
     parser = build_parser()
     args = parser.parse_args(argv)
     import time

@@ -297,13 +297,31 @@ def write_tensions(path: str | Path, t: np.ndarray, result: TensionResult) -> No
         write_csv(path, t, result)
 
 
+def _status_strings(codes: np.ndarray):  # noqa: ANN202 - a pyarrow.StringArray
+    """The status names of the codes as a pyarrow string array, built from its offsets and
+    bytes in numpy (no Python string per row; a dictionary cast would import
+    pyarrow.compute, 0.2 s)."""
+    import pyarrow as pa
+
+    names = [name.encode("ascii") for name in STATUS_NAMES]
+    width = max(len(b) for b in names)
+    table = np.zeros((len(names), width), dtype=np.uint8)
+    for i, b in enumerate(names):
+        table[i, : len(b)] = np.frombuffer(b, dtype=np.uint8)
+    lengths = np.array([len(b) for b in names], dtype=np.int32)[codes]
+    offsets = np.zeros(codes.size + 1, dtype=np.int32)
+    np.cumsum(lengths, out=offsets[1:])
+    data = table[codes][np.arange(width) < lengths[:, None]]  # row by row, unpadded
+    return pa.StringArray.from_buffers(
+        codes.size, pa.py_buffer(offsets), pa.py_buffer(np.ascontiguousarray(data))
+    )
+
+
 def _table(t: np.ndarray, result: TensionResult):  # noqa: ANN202 - a pyarrow.Table
     import pyarrow as pa
 
     m = result.tensions.shape[1]
-    # (names picked in numpy: a dictionary cast would import pyarrow.compute, 0.2 s)
-    names = np.asarray(STATUS_NAMES, dtype=object)
-    status = pa.array(names[np.asarray(result.status, dtype=np.intp)], type=pa.string())
+    status = _status_strings(np.asarray(result.status, dtype=np.intp))
     columns = {"t": np.asarray(t, dtype=float), "status": status}
     columns |= {f"f{i + 1}": np.ascontiguousarray(result.tensions[:, i]) for i in range(m)}
     columns["residual"] = np.asarray(result.residual, dtype=float)
