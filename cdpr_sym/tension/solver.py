@@ -401,7 +401,10 @@ class TensionSolver:
         status[status < 0] = NOT_CONVERGED  # (Euler-singular rows are marked below)
         optimal = status == OPTIMAL
         # binding limits of optimal rows from the tensions, the same rule for every method
-        active = np.where(optimal[:, None], _binding(f, self.spec.fmin, self.spec.fmax), active)
+        if optimal.all():
+            active = _binding(f, self.spec.fmin, self.spec.fmax)
+        else:
+            active[optimal] = _binding(f[optimal], self.spec.fmin, self.spec.fmax)
         result = TensionResult(
             status=status,
             tensions=f,
@@ -430,8 +433,9 @@ def _binding(f: np.ndarray, fmin: np.ndarray, fmax: np.ndarray) -> np.ndarray:
     tol = BIND_RTOL * float(np.max(fmax))
     with np.errstate(invalid="ignore"):
         low = np.abs(f - fmin) <= tol
-        high = np.abs(f - fmax) <= tol
-    return np.where(low, -1, np.where(high, 1, 0)).astype(np.int8)
+        active = (np.abs(f - fmax) <= tol).view(np.int8)  # 1 at fmax (a new bool array)
+    active[low] = -1  # fmin first, where both are near
+    return active
 
 
 __all__ = ["TensionSolver", "METHODS", "OPTIMAL", "INFEASIBLE", "SINGULAR", "NOT_CONVERGED"]

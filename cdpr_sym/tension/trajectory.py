@@ -115,7 +115,7 @@ def solve_trajectory(
     qdd: np.ndarray | None = None,
     w_ext: np.ndarray | None = None,
     *,
-    chunk: int = 16384,
+    chunk: int = 65536,
     progress: Any = None,
 ) -> TrajectoryResult:
     """Tensions at every sample of a trajectory given as numpy arrays.
