@@ -501,7 +501,9 @@ def write(motion: Motion, path: str, stream=None) -> None:  # noqa: ANN001
             import pyarrow as pa
             import pyarrow.parquet as pq
 
-            pq.write_table(pa.table({c: data[:, k] for k, c in enumerate(COLUMNS)}), tmp)
+            pq.write_table(
+                pa.table({c: data[:, k] for k, c in enumerate(COLUMNS)}), tmp, use_dictionary=False
+            )
         else:
             with tmp.open("w", encoding="ascii", newline="") as handle:
                 _write_csv(data, handle)

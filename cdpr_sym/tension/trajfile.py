@@ -359,7 +359,9 @@ def write_parquet(path: str | Path, t: np.ndarray, result: TensionResult) -> Non
     import pyarrow.parquet as pq
 
     with atomic_path(Path(path), "out") as tmp:
-        pq.write_table(_table(t, result), tmp)
+        # dictionary encoding for the status only: on the float columns it finds nothing to
+        # share and costs 5x the time of the whole write
+        pq.write_table(_table(t, result), tmp, use_dictionary=["status"])
 
 
 # -- Parquet --------------------------------------------------------------------------------
@@ -406,11 +408,10 @@ def read_parquet(path: str | Path) -> Trajectory:
             k = int(np.flatnonzero(column.is_null().to_numpy(zero_copy_only=False))[0])
             raise InputError(f"{path}: row {k + 1}: column {name}: missing value")
         columns.append(column.to_numpy().astype(float, copy=False))
-    data = np.column_stack(columns)
-    bad = first_bad_value(header, data)
-    if bad is not None:
-        k, j, expected = bad
+    if not columns_ok(header, columns):
+        data = np.column_stack(columns)
+        k, j, expected = first_bad_value(header, data)
         raise InputError(
             f"{path}: row {k + 1}: column {header[j]}: expected {expected}, got {data[k, j]!r}"
         )
-    return assemble(path, header, data, np.arange(1, rows + 1), unit="row")
+    return assemble(path, header, columns, np.arange(1, rows + 1), unit="row")
