@@ -20,12 +20,14 @@ True
 
 from __future__ import annotations
 
+import collections
 import os
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor
+from typing import Any
 
-__all__ = ["thread_count", "split_range", "run_parts"]
+__all__ = ["thread_count", "split_range", "run_parts", "map_parts"]
 
 _POOL: ThreadPoolExecutor | None = None
 _POOL_SIZE = 0
@@ -93,3 +95,39 @@ def run_parts(
             error = exc
     if error is not None:
         raise error
+
+
+def map_parts(
+    fn: Callable[[int, int], Any], n: int, size: int, threads: int | None = None
+) -> Iterator[Any]:
+    """``fn(start, stop)`` on consecutive parts of ``size`` (the last one shorter), at most
+    ``threads`` parts at a time on the pool; the results in order, each as soon as it and
+    those before it are done (so that the caller can write part k while later ones are
+    computed, with the memory of a few parts at a time). An error is raised when its part's
+    result is reached.
+
+    >>> list(map_parts(lambda a, b: (a, b), 10, 4, threads=2))
+    [(0, 4), (4, 8), (8, 10)]
+    """
+    parts = iter([(a, min(n, a + size)) for a in range(0, n, max(1, size))])
+    k = thread_count(threads)
+    if k == 1:
+        for a, b in parts:
+            yield fn(a, b)
+        return
+    pool = _pool(k)
+    pending = collections.deque(pool.submit(fn, a, b) for a, b in _take(parts, k))
+    while pending:
+        result = pending.popleft().result()
+        for a, b in _take(parts, 1):
+            pending.append(pool.submit(fn, a, b))
+        yield result
+
+
+def _take(it: Iterator[Any], k: int) -> list[Any]:
+    out = []
+    for item in it:
+        out.append(item)
+        if len(out) == k:
+            break
+    return out

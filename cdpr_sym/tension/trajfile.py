@@ -27,6 +27,7 @@ import dataclasses
 import os
 import stat
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -330,27 +331,30 @@ def _table(t: np.ndarray, result: TensionResult):  # noqa: ANN202 - a pyarrow.Ta
 
 def write_csv(path: str | Path, t: np.ndarray, result: TensionResult) -> None:
     """Write ``t,status,f1..fm,residual`` as CSV (floats in shortest round-trip form, ``nan``
-    where not optimal), atomically. The rows are formatted by pyarrow in contiguous parts on
-    :func:`cdpr_sym.threads.thread_count` threads and written in order."""
+    where not optimal), atomically. The rows are formatted by pyarrow in parts of
+    :data:`WRITE_PART` rows on :func:`cdpr_sym.threads.thread_count` threads and written in
+    order as they are done (a few parts in memory at a time)."""
     import pyarrow as pa
     import pyarrow.csv as pacsv
 
-    from cdpr_sym.threads import run_parts
+    from cdpr_sym.threads import map_parts
 
     table = _table(t, result)
     options = pacsv.WriteOptions(include_header=False, quoting_style="none")
-    parts: dict[int, bytes] = {}
 
-    def part(a: int, b: int) -> None:
+    def part(a: int, b: int) -> Any:
         sink = pa.BufferOutputStream()
         pacsv.write_csv(table.slice(a, b - a), sink, options)
-        parts[a] = sink.getvalue()
+        return sink.getvalue()
 
-    run_parts(part, table.num_rows, min_size=4096)
     with atomic_path(Path(path), "out") as tmp, tmp.open("wb") as handle:
         handle.write((",".join(table.column_names) + "\n").encode("ascii"))
-        for start in sorted(parts):
-            handle.write(parts[start])
+        for text in map_parts(part, table.num_rows, WRITE_PART):
+            handle.write(text)
+
+
+#: Rows per part of the CSV writer (about 1.5 MB of text with 8 cables).
+WRITE_PART = 8192
 
 
 def write_parquet(path: str | Path, t: np.ndarray, result: TensionResult) -> None:
