@@ -485,10 +485,11 @@ def table(motion: Motion) -> np.ndarray:
 def write(motion: Motion, path: str, stream=None) -> None:  # noqa: ANN001
     """Write the motion as the trajectory file that ``tension`` and ``simulate`` read.
 
-    CSV (``t,x,...,psi,xd,...,psid,xdd,...,psidd``, 17 significant digits so that the file
-    holds the motion to double precision) or Parquet (one float64 column each) by the
-    extension of ``path``; ``-`` writes CSV to ``stream``. Files are written to a temporary
-    name in the same folder and renamed, so a reader never sees half a file.
+    CSV (``t,x,...,psi,xd,...,psid,xdd,...,psidd``, each value in its shortest round-trip
+    form, so that the file holds the motion to double precision) or Parquet (one float64
+    column each) by the extension of ``path``; ``-`` writes CSV to ``stream``. Files are
+    written to a temporary name in the same folder and renamed, so a reader never sees half a
+    file.
     """
     from cdpr_sym.atomic import atomic_path
 
@@ -510,5 +511,16 @@ def write(motion: Motion, path: str, stream=None) -> None:  # noqa: ANN001
 
 
 def _write_csv(data: np.ndarray, handle) -> None:  # noqa: ANN001
+    """The header and one line per sample, every value in its shortest round-trip form
+    (pyarrow's CSV writer: the file holds the motion to double precision)."""
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+
+    sink = pa.BufferOutputStream()
+    pacsv.write_csv(
+        pa.table({c: np.ascontiguousarray(data[:, k]) for k, c in enumerate(COLUMNS)}),
+        sink,
+        pacsv.WriteOptions(include_header=False, quoting_style="none"),
+    )
     handle.write(",".join(COLUMNS) + "\n")
-    np.savetxt(handle, data, fmt="%.17g", delimiter=",")
+    handle.write(sink.getvalue().to_pybytes().decode("ascii"))
