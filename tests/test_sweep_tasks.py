@@ -157,6 +157,41 @@ def test_workspace_rows_equal_compute():
         assert row["fraction"] == ref.fraction
 
 
+@pytest.mark.parametrize("criterion", ["interference", "capacity"])
+def test_workspace_rows_of_the_other_criteria_equal_the_command(criterion: str, tmp_path) -> None:
+    """The sweep's interference and capacity rows count what ``cdpr-sym workspace`` counts,
+    on CoGiRo with a pillar in its workspace (from the robot file)."""
+    import json
+    import subprocess
+    import sys
+
+    from cdpr_sym.robot import builtin_path
+
+    robot = tmp_path / "pillar.toml"
+    robot.write_text(
+        builtin_path("cogiro").read_text()
+        + '\n[[obstacles]]\nname = "pillar"\nshape = "sphere"\ncentre = [2.0, 1.0, 1.5]\n'
+        "radius = 0.6\n"
+    )
+    study = parse_study(
+        f'task = "workspace"\nrobot = "{robot}"\nsamples = 1\n[options]\n'
+        f'x = [-6.0, 6.0, 7]\ny = [-4.0, 4.0, 5]\nz = [0.5, 5.0, 4]\ncriterion = "{criterion}"\n'
+        "orientation = [0.0, 0.0, 0.4]\n",
+        str(tmp_path / "w.toml"),
+    )
+    row = run_one(study, 0)
+    argv = ["workspace", str(robot), "--x", "-6", "6", "7", "--y", "-4", "4", "5"]
+    argv += ["--z", "0.5", "5", "4", "--orientation", "0", "0", "0.4"]
+    argv += ["--criterion", criterion, "--json"]
+    done = subprocess.run(
+        [sys.executable, "-m", "cdpr_sym", *argv], capture_output=True, text=True, check=True
+    )
+    doc = json.loads(done.stdout)
+    assert (row["poses"], row["inside"]) == (140, doc["inside"]) and doc["poses"] == 140
+    assert 0 < row["inside"] < 140  # the criterion decides something on this grid
+    assert row["fraction"] == row["inside"] / 140
+
+
 def test_python_loop_row_equals_simulate():
     from cdpr_sym.control import RNACGains
     from cdpr_sym.robust import check_design

@@ -172,7 +172,14 @@ WORKSPACE_OPTIONS = (
     Field("y", "axis", None, help="y grid [min, max, n] (required)"),
     Field("z", "axis", None, help="z grid [min, max, n] (required)"),
     Field("orientation", "vector", [0.0, 0.0, 0.0], size=3, help="theta phi psi of every pose"),
-    Field("criterion", "str", "wrench-feasible", choices=("wrench-feasible", "wrench-closure")),
+    Field(
+        "criterion",
+        "str",
+        "wrench-feasible",
+        choices=("wrench-feasible", "wrench-closure", "interference", "capacity"),
+        help="as cdpr-sym workspace --criterion (interference: the robot file's cable "
+        "diameters, platform body and obstacles; capacity: margin >= 0 N, inf-norm)",
+    ),
 )
 
 HINF_OPTIONS = (

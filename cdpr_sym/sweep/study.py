@@ -36,7 +36,8 @@ Options per task (defaults as on the command line):
   k2, kappa, rho2, Q (4 numbers), eta, neurons, centre_span, gains, bandwidth, velocity,
   velocity_tau, delay, rbf_scale (2 numbers), rbf_init, loop.
 - ``tension``: q, qd, qdd, wrench (6 numbers each), objective, method.
-- ``workspace``: x, y, z (``[min, max, n]``, required), orientation (3 numbers), criterion.
+- ``workspace``: x, y, z (``[min, max, n]``, required), orientation (3 numbers), criterion
+  (wrench-feasible, wrench-closure, interference or capacity).
 - ``hinf``: k1, k2, kappa, rho2, Q, P (4 numbers each), rtol.
 
 Parameters: every scalar option of the task (strings and booleans through ``values`` only,

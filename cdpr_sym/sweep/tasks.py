@@ -226,13 +226,28 @@ def _tension(spec: RobotSpec, opts: dict, values: dict) -> Outcome:
 
 
 def _workspace(spec: RobotSpec, opts: dict) -> Outcome:
-    from cdpr_sym.tension import workspace
-
+    """The grid's count inside: wrench-feasible and wrench-closure by
+    :func:`cdpr_sym.tension.workspace.compute`, interference and capacity by
+    :func:`cdpr_sym.workspace.grid.evaluate` with the robot file's interference model (the
+    command's paths)."""
     axes = [np.linspace(lo, hi, n) for lo, hi, n in (opts["x"], opts["y"], opts["z"])]
-    result = workspace.compute(
-        spec, *axes, orientation=opts["orientation"], criterion=opts["criterion"], processes=1
-    )
-    return "ok", "", {"poses": result.poses, "inside": result.count, "fraction": result.fraction}
+    criterion = opts["criterion"]
+    if criterion in ("wrench-feasible", "wrench-closure"):
+        from cdpr_sym.tension import workspace
+
+        found = workspace.compute(
+            spec, *axes, orientation=opts["orientation"], criterion=criterion, processes=1
+        )
+    else:
+        from cdpr_sym.interference import Interference
+        from cdpr_sym.workspace import PoseTest, grid
+        from cdpr_sym.workspace.orientation import OrientationSet
+
+        test = PoseTest(spec, [criterion], interference=Interference.from_spec(spec))
+        found = grid.evaluate(
+            test, *axes, OrientationSet.listed([opts["orientation"]]), margin=False, processes=1
+        )
+    return "ok", "", {"poses": found.poses, "inside": found.count, "fraction": found.fraction}
 
 
 # -- hinf -------------------------------------------------------------------------------------
