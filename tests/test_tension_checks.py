@@ -15,6 +15,7 @@ import pytest
 from scipy.optimize import linprog
 from test_tension_agreement import sample_states
 
+from cdpr_sym.ccache.compiler import compiler_available
 from cdpr_sym.cli import main
 from cdpr_sym.errors import InputError
 from cdpr_sym.robot import builtin_path, load_robot
@@ -397,3 +398,72 @@ def test_wrench_matrices_equal_the_symbolic_model(robot):
     for k in range(50):
         want = np.array(model.functions["wrench_matrix"](q[k]))
         np.testing.assert_allclose(got[k], want, rtol=0, atol=1e-14)
+
+
+# -- the acceptance test at the rounding floor ------------------------------------------------
+
+
+def _cancelling_case(m_half: int = 8, scale: float = 1e10):
+    """W = [A, -A] and f = (g, g): W f = 0 exactly, while its float64 evaluation leaves a
+    residual of rounding; the tolerance RES_RTOL * floor is put at half that residual."""
+    rng = np.random.default_rng(12)
+    a = rng.normal(size=(6, m_half))
+    w_mat = np.hstack([a, -a])[None]
+    g = scale * rng.uniform(1.0, 2.0, m_half)
+    f = np.concatenate([g, g])[None]
+    order = rng.permutation(2 * m_half)  # A_j and -A_j apart in the summation order
+    w_mat, f = w_mat[:, :, order], f[:, order]
+    res64 = float(np.linalg.norm(np.einsum("nij,nj->ni", w_mat, f)))
+    return w_mat, f, res64
+
+
+def test_acceptance_decides_by_extended_precision_near_its_tolerance() -> None:
+    from cdpr_sym.tension.acceptance import RES_RTOL, check_solution, residual_extended
+
+    w_mat, f, res64 = _cancelling_case()
+    exact = float(residual_extended(w_mat, f, np.zeros((1, 6)))[0])
+    assert res64 > 1e-7 and exact < 1e-3 * res64  # float64 sees rounding, long double ~none
+    m = f.shape[1]
+    lo, hi = np.zeros(m), np.full(m, 1e11)
+    floor = 0.5 * res64 / RES_RTOL  # the tolerance at half the float64 residual
+    _, ok, why = check_solution(w_mat, np.zeros((1, 6)), f, lo, hi, floor)
+    assert ok[0], why[0]  # the true residual (0) is within the tolerance
+    # far above the rounding band the float64 residual decides: a real residual is refused
+    _, ok, why = check_solution(w_mat, np.full((1, 6), 1e-3), f, lo, hi, 1e-9 / RES_RTOL)
+    assert not ok[0] and "wrench scale" in why[0]
+
+
+@pytest.mark.skipif(not compiler_available(), reason="needs a C compiler")
+def test_c_acceptance_decides_by_extended_precision_near_its_tolerance(tmp_path) -> None:
+    """ct_accept, compiled from SOLVER_C with a wrapper, on the same case."""
+    import ctypes
+
+    from cdpr_sym.ccache.cache import compile_cached
+    from cdpr_sym.tension.acceptance import RES_RTOL
+    from cdpr_sym.tension.csource import SOLVER_C
+
+    source = (
+        "#define CT_TOL 1e-9\n#define CT_DEPENDENT_TOL 1e-12\n#define CT_RANK_RTOL 1e-7\n"
+        + SOLVER_C
+        + "\nint test_accept(int m, const double *W, const double *w, const double *lo,\n"
+        "  const double *hi, double bound_tol, double res_rtol, double floor, double *f) {\n"
+        "  return ct_accept(m, W, w, lo, hi, bound_tol, res_rtol, floor, f);\n}\n"
+    )
+    library, _ = compile_cached(source, "accept", "test", tmp_path)
+    lib = ctypes.CDLL(str(library))
+    dp = ctypes.POINTER(ctypes.c_double)
+    lib.test_accept.argtypes = [ctypes.c_int] + [dp] * 4 + [ctypes.c_double] * 3 + [dp]
+    w_mat, f, res64 = _cancelling_case()
+    m = f.shape[1]
+    wcm = np.ascontiguousarray(w_mat[0].T)  # column-major 6 x m
+    lo, hi = np.zeros(m), np.full(m, 1e11)
+
+    def accept(w: np.ndarray, floor: float) -> bool:
+        fc = f[0].copy()
+        ptrs = [np.ascontiguousarray(v).ctypes.data_as(dp) for v in (wcm, w, lo, hi)]
+        return bool(lib.test_accept(m, *ptrs, 1e-7 * 1e11, RES_RTOL, floor, fc.ctypes.data_as(dp)))
+
+    # the C loop sums in its own order: its float64 residual is rounding too, far above 0
+    assert accept(np.zeros(6), 0.5 * res64 / RES_RTOL)
+    assert accept(np.zeros(6), 1e-3 * res64 / RES_RTOL)  # 1e-3 of the float64 rounding
+    assert not accept(np.full(6, 1e-3), 1e-9 / RES_RTOL)

@@ -155,9 +155,19 @@ def check_solution(
         floor = fscale / SCALE_LIMIT
     wscale = np.maximum(_norm(wrench), np.broadcast_to(np.asarray(floor, dtype=float), (n,)))
     with np.errstate(invalid="ignore", over="ignore"):
-        applied = np.einsum("nij,nj->ni", w_mat, np.where(inside[:, None], fc, 0.0))
+        fz = np.where(inside[:, None], fc, 0.0)
+        applied = np.einsum("nij,nj->ni", w_mat, fz)
         res = np.where(inside, _norm(applied - wrench), np.inf)
         rel = res / wscale
+        # the float64 residual is decisive only farther from the tolerance than its rounding
+        # error, at most GAMMA (sum_j |W_ij f_j| + |w_i|) in each component; in that band the
+        # residual is computed again in extended precision (long double), and decides
+        bound = GAMMA * (m + 2) * _norm(np.einsum("nij,nj->ni", np.abs(w_mat), np.abs(fz)))
+        bound += GAMMA * (m + 2) * _norm(wrench) + 4 * GAMMA * res
+        near = np.flatnonzero(inside & (np.abs(res - RES_RTOL * wscale) <= bound))
+    if near.size:
+        res[near] = residual_extended(w_mat[near], fz[near], wrench[near])
+        rel[near] = res[near] / wscale[near]
     ok = inside & (rel <= RES_RTOL)
     for i in np.flatnonzero(~ok):
         if not finite[i]:
@@ -173,6 +183,20 @@ def check_solution(
                 f"{wscale[i]:.3g} (tolerance {RES_RTOL:g})"
             )
     return fc, ok, why
+
+
+#: The unit roundoff of float64, 2^-53: a sum of k products computed in float64 is within
+#: k GAMMA (sum of the magnitudes of its terms) of the exact one (first order).
+GAMMA = 2.0**-53
+
+
+def residual_extended(w_mat: np.ndarray, f: np.ndarray, wrench: np.ndarray) -> np.ndarray:
+    """|W f - w| (N,) of (N, 6, m), (N, m), (N, 6) computed in numpy's long double (80-bit on
+    x86-64: about 2,000 times finer than float64; plain float64 where the platform has no
+    wider type), returned as float64."""
+    ld = np.longdouble
+    r = np.einsum("nij,nj->ni", w_mat.astype(ld), f.astype(ld)) - wrench.astype(ld)
+    return np.sqrt(np.sum(r * r, axis=1)).astype(float)
 
 
 def _norm(v: np.ndarray) -> np.ndarray:

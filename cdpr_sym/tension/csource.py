@@ -104,20 +104,39 @@ static void ct_eig_range6(const double *a_in, double *lmin, double *lmax) {
 static int ct_accept(int m, const double *w_mat, const double *w, const double *lo,
                      const double *hi, double bound_tol, double res_rtol, double floor,
                      double *f) {
-  double res2 = 0.0, w2 = 0.0, scale;
+  double res2 = 0.0, w2 = 0.0, mag2 = 0.0, scale, res, tol, band;
   int i, j;
   for (j = 0; j < m; ++j) {
     if (!isfinite(f[j]) || f[j] < lo[j] - bound_tol || f[j] > hi[j] + bound_tol) return 0;
     f[j] = f[j] < lo[j] ? lo[j] : (f[j] > hi[j] ? hi[j] : f[j]);
   }
   for (i = 0; i < 6; ++i) {
-    double a = -w[i];
-    for (j = 0; j < m; ++j) a += w_mat[i + 6 * j] * f[j];
+    double a = -w[i], b = fabs(w[i]);
+    for (j = 0; j < m; ++j) {
+      a += w_mat[i + 6 * j] * f[j];
+      b += fabs(w_mat[i + 6 * j] * f[j]);
+    }
     res2 += a * a;
     w2 += w[i] * w[i];
+    mag2 += b * b;
   }
   scale = sqrt(w2) > floor ? sqrt(w2) : floor;
-  return sqrt(res2) <= res_rtol * scale;
+  res = sqrt(res2);
+  tol = res_rtol * scale;
+  /* the double residual decides only farther from the tolerance than its rounding error (at
+     most (m + 2) 2^-53 (sum_j |W_ij f_j| + |w_i|) per component, as check_solution); in that
+     band it is computed again in long double */
+  band = (m + 2) * 0x1p-53 * sqrt(mag2) + 4 * 0x1p-53 * res;
+  if (fabs(res - tol) <= band) {
+    long double r2 = 0.0L;
+    for (i = 0; i < 6; ++i) {
+      long double a = -(long double)w[i];
+      for (j = 0; j < m; ++j) a += (long double)w_mat[i + 6 * j] * (long double)f[j];
+      r2 += a * a;
+    }
+    res = (double)sqrtl(r2);
+  }
+  return res <= tol;
 }
 
 /* S = sum over free j of dinv_j W_j W_j^T: the lower triangle (each entry summed as
