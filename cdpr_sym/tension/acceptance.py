@@ -112,7 +112,9 @@ def check_solution(
 
         |W f - w_c| <= RES_RTOL * max(|w_c|, floor)
 
-    (floor: :func:`wrench_floor`, the weight; default fscale / SCALE_LIMIT).
+    (floor: :func:`wrench_floor`, the weight; default fscale / SCALE_LIMIT). The residual is
+    the one of exact arithmetic to within long double: where its float64 value is within its
+    own rounding bound of the tolerance (:data:`GAMMA`), :func:`residual_extended` decides.
 
     Parameters
     ----------
