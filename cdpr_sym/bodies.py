@@ -194,7 +194,8 @@ def load_obstacles(path: str | Path) -> tuple[Body, ...]:
     InputError
         Unreadable file, bad TOML or a bad table (naming the file and key path).
     """
-    from cdpr_sym.robot import _Validator, read_robot_text
+    from cdpr_sym.robot import read_robot_text
+    from cdpr_sym.robot_validate import _Validator
 
     source = str(path)
     p = Path(path)

@@ -25,7 +25,8 @@ from typing import Any
 import numpy as np
 
 from cdpr_sym.errors import InputError
-from cdpr_sym.robot import RobotSpec, _Validator
+from cdpr_sym.robot import RobotSpec
+from cdpr_sym.robot_validate import _Validator
 
 __all__ = ["Uncertainty", "draw", "uncertainty_rng", "validate_spec"]
 
