@@ -269,29 +269,10 @@ class CTension:
         w_ext: np.ndarray | None,
         objective: str = "midpoint",
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """status (N,), tensions (N, m), active (N, m), w_c (N, 6), W (N, 6, m) for N states."""
-        q = np.ascontiguousarray(q, dtype=float).reshape(-1, 6)
-        n, m = q.shape[0], self.spec.num_cables
-        args = [None if a is None else np.ascontiguousarray(a, float) for a in (qd, qdd, w_ext)]
-        f = np.empty((n, m))
-        residual = np.empty(n)
-        status = np.empty(n, dtype=np.intc)
-        active = np.empty((n, m), dtype=np.int8)
-        w_c = np.empty((n, 6))
-        w_cm = np.empty((n, m, 6))  # column-major 6 x m per pose
-        self._batch(
-            n,
-            _ptr(q),
-            *(_ptr(a) for a in args),
-            {"midpoint": 0, "min-norm": 1}[objective],
-            _ptr(f),
-            _ptr(residual),
-            _ptr(status, _IP),
-            _ptr(active, _BP),
-            _ptr(w_c),
-            _ptr(w_cm),
-        )
-        return status.astype(np.int8), f, active, w_c, w_cm.transpose(0, 2, 1)
+        """status (N,), tensions (N, m), active (N, m), w_c (N, 6), W (N, 6, m) for N states
+        (one call of the batch)."""
+        status, f, active, w_c, _, w_mat = self._run(q, qd, qdd, w_ext, objective, 1, True)
+        return status, f, active, w_c, w_mat
 
     def tensions(
         self,
@@ -305,6 +286,20 @@ class CTension:
         """status (N,) int8, tensions (N, m), active (N, m), w_c (N, 6) and residual (N,) for N
         states, without W (the lean batch of the user paths), split over threads
         (:func:`cdpr_sym.threads.run_parts`; every pose computed as in one call)."""
+        return self._run(q, qd, qdd, w_ext, objective, threads, False)[:5]
+
+    def _run(
+        self,
+        q: np.ndarray,
+        qd: np.ndarray | None,
+        qdd: np.ndarray | None,
+        w_ext: np.ndarray | None,
+        objective: str,
+        threads: int | None,
+        matrices: bool,
+    ) -> tuple[np.ndarray, ...]:
+        """The batch on parts of the states on threads: status, f, active, w_c, residual and
+        W (N, 6, m) when ``matrices``, else None."""
         from cdpr_sym.threads import run_parts
 
         q = np.ascontiguousarray(q, dtype=float).reshape(-1, 6)
@@ -315,6 +310,7 @@ class CTension:
         status = np.empty(n, dtype=np.intc)
         active = np.empty((n, m), dtype=np.int8)
         w_c = np.empty((n, 6))
+        w_cm = np.empty((n, m, 6)) if matrices else None  # column-major 6 x m per pose
         code = {"midpoint": 0, "min-norm": 1}[objective]
 
         def part(a: int, b: int) -> None:
@@ -328,11 +324,12 @@ class CTension:
                 _ptr(status[a:b], _IP),
                 _ptr(active[a:b], _BP),
                 _ptr(w_c[a:b]),
-                None,
+                None if w_cm is None else _ptr(w_cm[a:b]),
             )
 
         run_parts(part, n, threads, min_size=512)
-        return status.astype(np.int8), f, active, w_c, residual
+        w_mat = None if w_cm is None else w_cm.transpose(0, 2, 1)
+        return status.astype(np.int8), f, active, w_c, residual, w_mat
 
     def solve_qp(
         self,
