@@ -21,6 +21,7 @@ True
 from __future__ import annotations
 
 import collections
+import itertools
 import os
 import threading
 from collections.abc import Callable, Iterator
@@ -116,18 +117,9 @@ def map_parts(
             yield fn(a, b)
         return
     pool = _pool(k)
-    pending = collections.deque(pool.submit(fn, a, b) for a, b in _take(parts, k))
+    pending = collections.deque(pool.submit(fn, a, b) for a, b in itertools.islice(parts, k))
     while pending:
         result = pending.popleft().result()
-        for a, b in _take(parts, 1):
+        for a, b in itertools.islice(parts, 1):
             pending.append(pool.submit(fn, a, b))
         yield result
-
-
-def _take(it: Iterator[Any], k: int) -> list[Any]:
-    out = []
-    for item in it:
-        out.append(item)
-        if len(out) == k:
-            break
-    return out
