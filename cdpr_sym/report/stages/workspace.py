@@ -7,20 +7,6 @@ import numpy as np
 from cdpr_sym.report import figures
 from cdpr_sym.report.document import Figure, Paragraph, Section, Table, num, vector
 from cdpr_sym.report.stages.base import StageContext, StageFailure
-from cdpr_sym.robot import RobotSpec
-
-
-def _workspace_box(spec: RobotSpec) -> tuple[np.ndarray, np.ndarray]:
-    """x, y over the anchors' extent; z from the lowest anchor (or as far below home as the
-    highest anchor is above it, for a suspended robot) to the highest anchor; 1 % margin."""
-    lo = spec.anchors.min(axis=0).astype(float)
-    hi = spec.anchors.max(axis=0).astype(float)
-    lo[2] = min(lo[2], 2 * spec.home[2] - hi[2])
-    lo, hi = np.minimum(lo, spec.home[:3]), np.maximum(hi, spec.home[:3])
-    span = hi - lo
-    span = np.where(span > 1e-9, span, max(float(span.max()), 1.0))
-    margin = 0.01 * span
-    return lo + margin, hi - margin
 
 
 def workspace_stage(ctx: StageContext, section: Section) -> None:
@@ -28,11 +14,12 @@ def workspace_stage(ctx: StageContext, section: Section) -> None:
     through home, and the tensions at home."""
     from cdpr_sym.tension import workspace
     from cdpr_sym.tension.solver import TensionSolver
+    from cdpr_sym.workspace.grid import frame_box
 
     spec, st = ctx.spec, ctx.settings
     home = spec.home
     orientation = home[3:]
-    lo, hi = _workspace_box(spec)
+    lo, hi = frame_box(spec)  # the anchors' frame, as the command's automatic grid
     n = st.workspace_grid
     axes = [np.linspace(lo[k], hi[k], n) for k in range(3)]
     grid = workspace.compute(spec, *axes, orientation=orientation, processes=1)
@@ -43,6 +30,7 @@ def workspace_stage(ctx: StageContext, section: Section) -> None:
     sl_xy = workspace.compute(spec, xs, ys, z0, orientation=orientation, processes=1)
     sl_xz = workspace.compute(spec, xs, y0, zs, orientation=orientation, processes=1)
     ctx.progress(0.8)
+
     slices = [
         {
             "u": xs,
