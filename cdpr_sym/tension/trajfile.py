@@ -34,7 +34,7 @@ import numpy as np
 from cdpr_sym.atomic import atomic_path
 from cdpr_sym.errors import InputError
 from cdpr_sym.memory import check_memory
-from cdpr_sym.tension.problem import STATUS_NAMES, TensionResult
+from cdpr_sym.tension.problem import NOT_CONVERGED, STATUS_NAMES, TensionResult
 
 POSE = ("x", "y", "z", "theta", "phi", "psi")
 RATES = tuple(c + "d" for c in POSE)
@@ -214,6 +214,48 @@ def read_csv(path: str | Path) -> Trajectory:
     return fast if fast is not None else read_checked(path)
 
 
+def _parse_c(body: bytes, start: int, ncols: int, rows: int) -> np.ndarray | None:
+    """The (rows, ncols) values of ``body[start:]`` by the C parser
+    (:func:`cdpr_sym.floattext.parse_rows`), in parts of whole lines on
+    :func:`cdpr_sym.threads.thread_count` threads; None when the C library is not available or
+    any line is not ``ncols`` plain decimals."""
+    from cdpr_sym import floattext
+    from cdpr_sym.threads import run_parts, thread_count
+
+    if not floattext.available():
+        return None
+    size = len(body) - start
+    count = max(1, min(thread_count(), size // PARSE_PART))
+    cuts = [start]
+    for k in range(1, count):
+        cut = body.find(b"\n", start + size * k // count)
+        if cut < 0 or cut + 1 <= cuts[-1]:
+            break
+        cuts.append(cut + 1)
+    cuts.append(len(body))
+    firsts = [0]
+    for a, b in zip(cuts[:-2], cuts[1:-1], strict=True):
+        firsts.append(firsts[-1] + body.count(b"\n", a, b))
+    firsts.append(rows)
+    if firsts[-2] > rows:
+        return None
+    out = np.empty((rows, ncols), dtype=np.float64)
+    ok = [False] * (len(cuts) - 1)
+
+    def parse(a: int, b: int) -> None:
+        for k in range(a, b):
+            r0, r1 = firsts[k], firsts[k + 1]
+            got = floattext.parse_rows(body, cuts[k], ncols, r1 - r0, cuts[k + 1], out=out[r0:r1])
+            ok[k] = got is not None
+
+    run_parts(parse, len(ok), threads=len(ok), min_size=1)
+    return out if all(ok) else None
+
+
+#: Bytes of CSV text per part of the C parser at least (smaller files are one part).
+PARSE_PART = 1 << 20
+
+
 #: Files up to this size are read whole before their lines are counted (the memory check of
 #: the checking reader is for lines x BYTES_PER_LINE, far more than the file's own bytes).
 _READ_WHOLE = 1 << 28
@@ -235,17 +277,13 @@ def _regular_bytes(path: Path, limit: int | None = None) -> bytes | None:
 
 
 def _read_csv_fast(path: Path, raw: bytes, newlines: int | None = None) -> Trajectory | None:
-    """The trajectory of a well-formed CSV by pyarrow (parsing in blocks on
-    :func:`cdpr_sym.threads.thread_count` threads), or None for anything the checking reader
-    must look at: a header that is not plain names, a parse or conversion error, a line
-    structure other than one sample per line (blank lines, lone CR, quoted line breaks), a
-    value that is not finite or is beyond its bound, t not increasing, too few samples.
-    ``newlines``: the count of b"\\n" in ``raw`` when known."""
-    import pyarrow as pa
-    import pyarrow.csv as pacsv
-
-    from cdpr_sym.threads import thread_count
-
+    """The trajectory of a well-formed CSV, or None for anything the checking reader must look
+    at: a header that is not plain names, a value that is not a number, a line structure other
+    than one sample per line (blank lines, lone CR, quoted line breaks), a value that is not
+    finite or is beyond its bound, t not increasing, too few samples. The values are parsed by
+    the C parser of :mod:`cdpr_sym.floattext` (plain decimals) or else by pyarrow, both on
+    :func:`cdpr_sym.threads.thread_count` threads. ``newlines``: the count of b"\\n" in
+    ``raw`` when known."""
     if newlines is None:
         newlines = raw.count(b"\n")
     body = raw[3:] if raw.startswith(b"\xef\xbb\xbf") else raw
@@ -255,6 +293,27 @@ def _read_csv_fast(path: Path, raw: bytes, newlines: int | None = None) -> Traje
         check_columns(str(path), header)
     except (UnicodeDecodeError, InputError):
         return None
+    start = len(raw) - len(body) + end + 1  # the first sample's line
+    rows = newlines - 1 + (0 if body.endswith(b"\n") else 1) if end >= 0 else 0
+    data = _parse_c(raw, start, len(header), rows) if rows > 0 else None
+    if data is not None:
+        columns = [data[:, j] for j in range(len(header))]
+        if not columns_ok(header, columns):
+            return None
+        try:
+            return assemble(path, header, columns, np.arange(2, rows + 2))
+        except InputError:
+            return None
+    return _read_csv_pyarrow(path, body, header, newlines)
+
+
+def _read_csv_pyarrow(path: Path, body: bytes, header: list[str], newlines: int) -> Any:
+    """:func:`_read_csv_fast` by pyarrow (for text the C parser does not take)."""
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+
+    from cdpr_sym.threads import thread_count
+
     convert = pacsv.ConvertOptions(
         column_types={name: pa.float64() for name in header},
         null_values=[],
@@ -331,25 +390,41 @@ def _table(t: np.ndarray, result: TensionResult):  # noqa: ANN202 - a pyarrow.Ta
 
 def write_csv(path: str | Path, t: np.ndarray, result: TensionResult) -> None:
     """Write ``t,status,f1..fm,residual`` as CSV (floats in shortest round-trip form, ``nan``
-    where not optimal), atomically. The rows are formatted by pyarrow in parts of
-    :data:`WRITE_PART` rows on :func:`cdpr_sym.threads.thread_count` threads and written in
-    order as they are done (a few parts in memory at a time)."""
-    import pyarrow as pa
-    import pyarrow.csv as pacsv
-
+    where not optimal), atomically. The rows are formatted in parts of :data:`WRITE_PART` rows
+    on :func:`cdpr_sym.threads.thread_count` threads, by the C formatter of
+    :mod:`cdpr_sym.floattext` (or pyarrow without a C compiler), and written in order as they
+    are done (a few parts in memory at a time)."""
+    from cdpr_sym import floattext
     from cdpr_sym.threads import map_parts
 
-    table = _table(t, result)
-    options = pacsv.WriteOptions(include_header=False, quoting_style="none")
+    m = result.tensions.shape[1]
+    names = ["t", "status"] + [f"f{i + 1}" for i in range(m)] + ["residual"]
+    if floattext.available():
+        columns = [np.asarray(t, dtype=float)]
+        columns += [np.ascontiguousarray(result.tensions[:, i]) for i in range(m)]
+        columns.append(np.asarray(result.residual, dtype=float))
+        codes = np.asarray(result.status)
+        codes = np.where((codes >= 0) & (codes < len(STATUS_NAMES)), codes, NOT_CONVERGED)
+        status = (1, codes.astype(np.int8), STATUS_NAMES)
 
-    def part(a: int, b: int) -> Any:
-        sink = pa.BufferOutputStream()
-        pacsv.write_csv(table.slice(a, b - a), sink, options)
-        return sink.getvalue()
+        def part(a: int, b: int) -> Any:
+            return floattext.format_rows(columns, a, b, status)
+
+    else:
+        import pyarrow as pa
+        import pyarrow.csv as pacsv
+
+        table = _table(t, result)
+        options = pacsv.WriteOptions(include_header=False, quoting_style="none")
+
+        def part(a: int, b: int) -> Any:
+            sink = pa.BufferOutputStream()
+            pacsv.write_csv(table.slice(a, b - a), sink, options)
+            return sink.getvalue()
 
     with atomic_path(Path(path), "out") as tmp, tmp.open("wb") as handle:
-        handle.write((",".join(table.column_names) + "\n").encode("ascii"))
-        for text in map_parts(part, table.num_rows, WRITE_PART):
+        handle.write((",".join(names) + "\n").encode("ascii"))
+        for text in map_parts(part, len(t), WRITE_PART):
             handle.write(text)
 
 
