@@ -304,9 +304,9 @@ def command_rows(n: int, repeat: int, folder: Path) -> tuple[int, list[tuple]]:
     ):
         out.append((label, t, "-", "-", f"{t_old / t:.0f}x", "-"))
     for key, label in (
-        ("read", "in-process part: read_csv (pyarrow + numpy checks)"),
+        ("read", "in-process part: read_csv (C parser + numpy checks)"),
         ("solve", "in-process part: solve_trajectory, method c (with the acceptance test)"),
-        ("write", "in-process part: write_tensions (pyarrow CSV)"),
+        ("write", "in-process part: write_tensions (C formatter)"),
     ):
         out.append((label, parts[key], "-", "-", "-", "-"))
     return n, out

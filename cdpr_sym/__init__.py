@@ -1,8 +1,9 @@
 """cdpr-sym: CasADi symbolic modelling, code generation and verification for cable-driven
 parallel robots, with the robust neuro-adaptive controller (RNAC) of Barhaghtalab et al. 2016.
 
-The robot file and its errors load at once; everything that imports CasADi, cvxpy or
-matplotlib loads on first attribute access (PEP 562), so ``import cdpr_sym`` stays cheap:
+The errors load at once; everything else (the robot file and numpy, CasADi, cvxpy, matplotlib)
+loads on first attribute access (PEP 562), so ``import cdpr_sym`` stays cheap and imports no
+numpy (the command line sets up numpy's BLAS before it is loaded, :mod:`cdpr_sym.cli`):
 
 >>> import cdpr_sym
 >>> spec = cdpr_sym.load_robot("ipanema1")
@@ -20,10 +21,13 @@ from typing import Any
 __version__ = "0.1.0"
 
 from cdpr_sym.errors import CdprError, InputError, NoSolution  # noqa: E402
-from cdpr_sym.robot import RobotSpec, builtin_names, load_robot, parse_robot  # noqa: E402
 
 #: Names loaded on first access: attribute -> (module, attribute in it or None for the module).
 _LAZY: dict[str, tuple[str, str | None]] = {
+    "RobotSpec": ("cdpr_sym.robot", "RobotSpec"),
+    "builtin_names": ("cdpr_sym.robot", "builtin_names"),
+    "load_robot": ("cdpr_sym.robot", "load_robot"),
+    "parse_robot": ("cdpr_sym.robot", "parse_robot"),
     "CdprModel": ("cdpr_sym.model", "CdprModel"),
     "TensionSolver": ("cdpr_sym.tension.solver", "TensionSolver"),
     "check_design": ("cdpr_sym.robust", "check_design"),

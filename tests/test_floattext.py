@@ -225,3 +225,18 @@ def test_tension_csv_by_c_is_repr_text_and_reads_back_as_pyarrow_writes_it(
         assert [a[0]] + a[2:] == want
         got = np.array([float(v) for v in [b[0]] + b[2:]])
         assert np.array_equal(got, numbers[k], equal_nan=True)
+
+
+def test_parse_rows_into_strided_columns_with_bounds() -> None:
+    """Each column into its own strided array (the columns of a (rows, 2) array, reversed);
+    a value beyond its column's bound, parsed fast or by float(), gives None."""
+    buf = b"1,2\n3,4.000000000000000000000001\n"
+    target = np.zeros((2, 2))
+    got = ft.parse_rows(buf, 0, 2, 2, out=[target[:, 1], target[:, 0]], bounds=[10.0, 5.0])
+    assert isinstance(got, list)
+    np.testing.assert_array_equal(target, [[2, 1], [4, 3]])
+    assert ft.parse_rows(buf, 0, 2, 2, bounds=[10.0, 3.5]) is None  # 4.00..01 (slow) > 3.5
+    assert ft.parse_rows(buf, 0, 2, 2, bounds=[2.5, 5.0]) is None  # 3 (fast) > 2.5
+    assert ft.parse_rows(b"1e400\n", 0, 1, 1, bounds=[1e300]) is None  # inf
+    with pytest.raises(ValueError, match="writable"):
+        ft.parse_rows(buf, 0, 2, 2, out=[np.zeros(2), np.zeros(3)])

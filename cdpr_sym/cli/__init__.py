@@ -8,6 +8,13 @@ anything else is an internal error (exit 1), shown without a traceback unless
 ``CDPR_SYM_DEBUG=1``. SIGTERM and SIGHUP are turned into :class:`cdpr_sym.signals.Terminated`
 (exit 128 + the signal) so that temporary files and folders are removed and child processes
 ended, as after SIGINT (exit 130).
+
+Importing this module sets ``OPENBLAS_NUM_THREADS=1`` unless the environment sets it (numpy
+reads it when first imported, which ``import cdpr_sym`` does not do): the commands' matrices
+are small (6 x m) and never use BLAS threads, but OpenBLAS's idle threads busy-wait for about
+0.1 s after numpy's import, taking a CPU from the commands' own threads (the batch cores of
+:mod:`cdpr_sym.threads`; `tension --trajectory` spent 2.3 instead of 3.6 us per pose in an
+interleaved comparison, benchmarks/README.md). Child processes (Dask workers) inherit it.
 """
 
 from __future__ import annotations
@@ -19,8 +26,10 @@ import re
 import sys
 from typing import Any, NoReturn
 
-from cdpr_sym.errors import CdprError
-from cdpr_sym.signals import Terminated, handle_termination
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before numpy: see the module docstring
+
+from cdpr_sym.errors import CdprError  # noqa: E402
+from cdpr_sym.signals import Terminated, handle_termination  # noqa: E402
 
 # Subcommand modules, in the order `cdpr-sym --help` lists them.
 COMMAND_MODULES = [

@@ -63,7 +63,7 @@ def _library() -> Any:
     lib.ft_format_rows.restype = _I64
     lib.ft_format_rows.argtypes = [_I64, _I64, ctypes.c_int, _VP, ctypes.c_int, _VP, _VP, _VP, _VP]
     lib.ft_parse_rows.restype = _I64
-    lib.ft_parse_rows.argtypes = [_VP, _I64, ctypes.c_int, _I64, _VP, _VP, _I64, _VP]
+    lib.ft_parse_rows.argtypes = [_VP, _I64, ctypes.c_int, _I64, _VP, _VP, _VP, _VP, _I64, _VP]
     return lib
 
 
@@ -128,22 +128,44 @@ def parse_rows(
     rows: int,
     end: int | None = None,
     slow_capacity: int = SLOW_CAPACITY,
-    out: np.ndarray | None = None,
+    out: np.ndarray | Sequence[np.ndarray] | None = None,
+    bounds: Sequence[float] | None = None,
 ) -> Any:
     """The (rows, ncols) float64 array of the CSV lines in ``buf[offset:end]``, or None.
 
     Every line holds ``ncols`` comma-separated plain decimals (see the module docstring) and
     ends in ``\\n`` or ``\\r\\n`` (the last may end the text); there must be exactly ``rows``
     of them. Anything else (spaces, quotes, ``nan``, blank lines, another count) gives None,
-    and so do more than ``slow_capacity`` fields for ``float``. ``out``: a C-contiguous
-    (rows, ncols) float64 array to fill (and return) instead of a new one.
+    and so do more than ``slow_capacity`` fields for ``float``.
+
+    Parameters
+    ----------
+    out : numpy.ndarray or sequence of numpy.ndarray, optional
+        Where to put the values (returned): a (rows, ncols) float64 array, or one writable
+        (rows,) float64 array per column, any stride (e.g. the columns of a (rows, 6) array).
+        Default: a new (rows, ncols) array.
+    bounds : sequence of float, optional
+        Column j must hold values of magnitude at most ``bounds[j]`` (NaN never is): None when
+        one does not.
     """
     lib = _library()
     end = len(buf) if end is None else end
     if out is None:
         out = np.empty((rows, ncols), dtype=np.float64)
-    elif out.shape != (rows, ncols) or out.dtype != np.float64 or not out.flags.c_contiguous:
-        raise ValueError(f"out must be a C-contiguous ({rows}, {ncols}) float64 array")
+    targets = list(out.T) if isinstance(out, np.ndarray) and out.ndim == 2 else list(out)
+    if len(targets) != ncols:
+        raise ValueError(f"out has {len(targets)} columns, not {ncols}")
+    for column in targets:
+        if (
+            column.shape != (rows,)
+            or column.dtype != np.float64
+            or column.strides[0] % 8
+            or not column.flags.writeable
+        ):
+            raise ValueError(f"out: every column must be a writable ({rows},) float64 array")
+    dest = (ctypes.c_void_p * max(1, ncols))(*[c.ctypes.data for c in targets])
+    stride = np.array([c.strides[0] // 8 for c in targets], dtype=np.int64)
+    limit = None if bounds is None else np.asarray(bounds, dtype=np.float64)
     slow = np.empty((max(1, slow_capacity), 3), dtype=np.int64)
     count = _I64(0)
     view = np.frombuffer(buf, dtype=np.uint8)
@@ -152,14 +174,19 @@ def parse_rows(
         end - offset,
         ncols,
         rows,
-        out.ctypes.data,
+        dest,
+        stride.ctypes.data,
+        None if limit is None else limit.ctypes.data,
         slow.ctypes.data,
         slow_capacity,
         ctypes.byref(count),
     )
     if got != rows:
         return None
-    flat = out.reshape(-1)
     for a, b, at in slow[: count.value].tolist():
-        flat[at] = float(buf[offset + a : offset + b])
+        row, j = divmod(at, ncols)
+        value = float(buf[offset + a : offset + b])
+        if limit is not None and not abs(value) <= limit[j]:
+            return None
+        targets[j][row] = value
     return out

@@ -15,7 +15,8 @@ of the point may be empty, not both), correctly rounded, by the Eisel-Lemire ste
 and the product puts the exact value in [A, A + 2) units of the product's last kept bit, so the
 rounding is decided unless the bits below the rounding bit are within 2 of the half-way point;
 those fields, more than 19 significant digits, and results outside the normal range, are
-returned as *slow* fields that the caller converts with Python's ``float``. Any other text
+returned as *slow* fields that the caller converts with Python's ``float``. Each column may go
+to its own strided array and be checked against a bound on its magnitude. Any other text
 (spaces, quotes, ``nan``, an empty field, a wrong field count) stops the parse: the caller
 then uses its general reader.
 """
@@ -283,11 +284,14 @@ static int ft_parse(const char *p, const char *end, const char **stop, double *o
   return FT_OK;
 }
 
-/* Parse at most max_rows lines of ncols comma-separated plain decimals from buf[0:len] into
-   out (row-major). Lines end in \n or \r\n (the last one may end the buffer). Slow fields:
-   (start, stop, index) triples into slow, at most slow_cap; their count in *nslow.
-   Returns the rows read, -1 on text that is not such a line, -2 when slow is full. */
-int64_t ft_parse_rows(const char *buf, int64_t len, int ncols, int64_t max_rows, double *out,
+/* Parse at most max_rows lines of ncols comma-separated plain decimals from buf[0:len]: field
+   j of row i into dest[j][i * stride[j]]. Lines end in \n or \r\n (the last one may end the
+   buffer). bound (or NULL): field j must have |value| <= bound[j]. Slow fields: (start, stop,
+   row * ncols + j) triples into slow, at most slow_cap; their count in *nslow (their bounds
+   are the caller's to check). Returns the rows read, -1 on text that is not such a line, -2
+   when slow is full, -3 on a value beyond its bound. */
+int64_t ft_parse_rows(const char *buf, int64_t len, int ncols, int64_t max_rows,
+                      double *const *dest, const int64_t *stride, const double *bound,
                       int64_t *slow, int64_t slow_cap, int64_t *nslow) {
   const char *p = buf, *end = buf + len;
   int64_t row = 0, ns = 0;
@@ -295,16 +299,19 @@ int64_t ft_parse_rows(const char *buf, int64_t len, int ncols, int64_t max_rows,
     if (row >= max_rows) return -1;
     for (int j = 0; j < ncols; j++) {
       const char *stop = p;
-      int64_t at = row * ncols + j;
-      int r = ft_parse(p, end, &stop, out + at);
+      double v = 0.0;
+      int r = ft_parse(p, end, &stop, &v);
       if (r < 0) return -1;
       if (r == FT_SLOW) {
         if (ns >= slow_cap) return -2;
         slow[3 * ns] = (int64_t)(p - buf);
         slow[3 * ns + 1] = (int64_t)(stop - buf);
-        slow[3 * ns + 2] = at;
+        slow[3 * ns + 2] = row * ncols + j;
         ns++;
+      } else if (bound && !((v < 0 ? -v : v) <= bound[j])) {
+        return -3;
       }
+      dest[j][row * stride[j]] = v;
       p = stop;
       if (j + 1 < ncols) {
         if (p == end || *p != ',') return -1;

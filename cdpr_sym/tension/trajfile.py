@@ -7,8 +7,10 @@ within :data:`POSE_BOUND`, :data:`RATE_BOUND`, :data:`ACCELERATION_BOUND`.
 
 * CSV (:func:`read_csv`): a header line, one sample per line. A UTF-8 byte-order mark (as
   spreadsheet programs write) is accepted and blank lines are ignored. A well-formed file is
-  parsed by pyarrow and checked column-wise with numpy; any file that this fast reader does
-  not take as it is (a parse error, an odd line structure, a value out of range) is read again
+  parsed by the C parser of :mod:`cdpr_sym.floattext` (plain decimals, correctly rounded; or
+  by pyarrow for other number forms or without a C compiler) and checked column-wise with
+  numpy; any file that this fast reader does not take as it is (a parse error, an odd line
+  structure, a value out of range) is read again
   cell by cell by the checking reader of :mod:`cdpr_sym.tension.csvcheck`, which accepts
   exactly the same files and whose errors name the file, the line and the column.
 * Parquet (:func:`read_parquet`): one numeric column each (as ``cdpr-sym trajectory --out
@@ -16,7 +18,8 @@ within :data:`POSE_BOUND`, :data:`RATE_BOUND`, :data:`ACCELERATION_BOUND`.
 
 Output (:func:`write_tensions`): ``t,status,f1,...,fm,residual`` with status ``optimal``,
 ``infeasible``, ``singular`` or ``not-converged``; tensions and residual are NaN unless
-optimal. CSV holds every float in its shortest round-trip form (``nan`` where not optimal);
+optimal. CSV holds every float in its shortest round-trip form (``repr``'s digits, formatted
+in C by :mod:`cdpr_sym.floattext`; ``nan`` where not optimal);
 Parquet one float64 column each and status as a string. Written atomically
 (:func:`cdpr_sym.atomic.atomic_path`).
 """
@@ -163,7 +166,20 @@ def assemble(
     checked to increase strictly and enough samples for missing derivatives."""
     index, groups = check_columns(f"{path}: {unit} 1" if unit == "line" else str(path), header)
     columns = list(data.T) if isinstance(data, np.ndarray) else data
-    t = np.asarray(columns[index["t"]], dtype=float)
+
+    def group(names: tuple[str, ...]) -> np.ndarray:
+        return np.column_stack([columns[index[c]] for c in names])
+
+    t = np.ascontiguousarray(columns[index["t"]], dtype=float)
+    qd = group(RATES) if groups["rates"] else None
+    qdd = group(ACCELERATIONS) if groups["accelerations"] else None
+    return finish(path, Trajectory(t, group(POSE), qd, qdd, np.asarray(lines)), unit)
+
+
+def finish(path: Path, traj: Trajectory, unit: str = "line") -> Trajectory:
+    """``traj`` once its t increases strictly and it has enough samples for the derivatives
+    it lacks (InputError naming the file and the line or row otherwise)."""
+    t, lines = traj.t, traj.lines
     steps = np.flatnonzero(~(t[1:] > t[:-1]))
     if steps.size:
         k = int(steps[0]) + 1
@@ -171,27 +187,21 @@ def assemble(
             f"{path}: {unit} {lines[k]}: t = {t[k]:g} is not greater than the previous "
             f"t = {t[k - 1]:g} (t must increase strictly)"
         )
-
-    def group(names: tuple[str, ...]) -> np.ndarray:
-        return np.column_stack([columns[index[c]] for c in names])
-
-    q = group(POSE)
-    qd = group(RATES) if groups["rates"] else None
-    qdd = group(ACCELERATIONS) if groups["accelerations"] else None
-    if (qd is None or qdd is None) and t.size < 3:
+    if (traj.qd is None or traj.qdd is None) and t.size < 3:
         raise InputError(
             f"{path}: {t.size} sample(s): at least 3 are needed to compute the missing "
             "derivatives (or give the xd..psid and xdd..psidd columns)"
         )
-    return Trajectory(np.ascontiguousarray(t), q, qd, qdd, np.asarray(lines))
+    return traj
 
 
 # -- CSV ------------------------------------------------------------------------------------
 
 
 def read_csv(path: str | Path) -> Trajectory:
-    """Read a trajectory CSV (see the module docstring): pyarrow for a well-formed file, the
-    checking reader (:func:`cdpr_sym.tension.csvcheck.read_checked`) for anything else.
+    """Read a trajectory CSV (see the module docstring): the C parser or pyarrow for a
+    well-formed file, the checking reader (:func:`cdpr_sym.tension.csvcheck.read_checked`)
+    for anything else.
 
     Raises
     ------
@@ -214,16 +224,30 @@ def read_csv(path: str | Path) -> Trajectory:
     return fast if fast is not None else read_checked(path)
 
 
-def _parse_c(body: bytes, start: int, ncols: int, rows: int) -> np.ndarray | None:
-    """The (rows, ncols) values of ``body[start:]`` by the C parser
-    (:func:`cdpr_sym.floattext.parse_rows`), in parts of whole lines on
-    :func:`cdpr_sym.threads.thread_count` threads; None when the C library is not available or
-    any line is not ``ncols`` plain decimals."""
+def _parse_c(body: bytes, start: int, header: list[str], rows: int) -> Trajectory | None:
+    """The samples of ``body[start:]`` (lines 2, 3, ...) by the C parser
+    (:func:`cdpr_sym.floattext.parse_rows`), each value put straight into t, q, q', q'' and
+    checked against its bound there, in parts of whole lines on
+    :func:`cdpr_sym.threads.thread_count` threads; None when the C library is not available,
+    any line is not ``len(header)`` plain decimals, or a value is beyond its bound. The
+    header is checked (:func:`check_columns`); t is not."""
     from cdpr_sym import floattext
     from cdpr_sym.threads import run_parts, thread_count
 
     if not floattext.available():
         return None
+    _, groups = check_columns("", header)  # checked by the caller: the groups
+    traj = Trajectory(np.empty(rows), np.empty((rows, 6)), lines=np.arange(2, rows + 2))
+    if groups["rates"]:
+        traj.qd = np.empty((rows, 6))
+    if groups["accelerations"]:
+        traj.qdd = np.empty((rows, 6))
+    place = {"t": traj.t}
+    for names, array in ((POSE, traj.q), (RATES, traj.qd), (ACCELERATIONS, traj.qdd)):
+        if array is not None:
+            place |= {name: array[:, i] for i, name in enumerate(names)}
+    targets = [place[name] for name in header]
+    bounds = [BOUND[name] for name in header]
     size = len(body) - start
     count = max(1, min(thread_count(), size // PARSE_PART))
     cuts = [start]
@@ -239,17 +263,19 @@ def _parse_c(body: bytes, start: int, ncols: int, rows: int) -> np.ndarray | Non
     firsts.append(rows)
     if firsts[-2] > rows:
         return None
-    out = np.empty((rows, ncols), dtype=np.float64)
     ok = [False] * (len(cuts) - 1)
 
     def parse(a: int, b: int) -> None:
         for k in range(a, b):
             r0, r1 = firsts[k], firsts[k + 1]
-            got = floattext.parse_rows(body, cuts[k], ncols, r1 - r0, cuts[k + 1], out=out[r0:r1])
+            part = [column[r0:r1] for column in targets]
+            got = floattext.parse_rows(
+                body, cuts[k], len(header), r1 - r0, cuts[k + 1], out=part, bounds=bounds
+            )
             ok[k] = got is not None
 
     run_parts(parse, len(ok), threads=len(ok), min_size=1)
-    return out if all(ok) else None
+    return traj if all(ok) else None
 
 
 #: Bytes of CSV text per part of the C parser at least (smaller files are one part).
@@ -295,13 +321,10 @@ def _read_csv_fast(path: Path, raw: bytes, newlines: int | None = None) -> Traje
         return None
     start = len(raw) - len(body) + end + 1  # the first sample's line
     rows = newlines - 1 + (0 if body.endswith(b"\n") else 1) if end >= 0 else 0
-    data = _parse_c(raw, start, len(header), rows) if rows > 0 else None
-    if data is not None:
-        columns = [data[:, j] for j in range(len(header))]
-        if not columns_ok(header, columns):
-            return None
+    traj = _parse_c(raw, start, header, rows) if rows > 0 else None
+    if traj is not None:
         try:
-            return assemble(path, header, columns, np.arange(2, rows + 2))
+            return finish(path, traj)
         except InputError:
             return None
     return _read_csv_pyarrow(path, body, header, newlines)
