@@ -261,15 +261,18 @@ def command_rows(n: int, repeat: int, folder: Path) -> tuple[int, list[tuple]]:
     # -- timing -----------------------------------------------------------------------------
     per_pose = {}
     for key, (_, src, small, dst, _) in paths.items():
-        # the whole file and its first sample alternately (the load drifts), best of each
+        # the whole file and its first sample alternately, in pairs: the median of the pairs'
+        # differences (the load drifts between pairs, and the start-up of about 0.3 s varies
+        # by more than the best of a few runs can settle)
         env = {"CDPR_SYM_THREADS": "1"} if key == "new1" else None
         pairs = [
             (_wall(argv(key, src, dst), env), _wall(argv(key, small, "s-" + dst), env))
             for _ in range(repeat)
         ]
-        full, start = min(p[0][0] for p in pairs), min(p[1][0] for p in pairs)
-        cpu = min(p[0][1] for p in pairs) - min(p[1][1] for p in pairs)
-        per_pose[key] = ((full - start) / (n - 1), start, cpu / (n - 1))
+        wall = float(np.median([full[0] - one[0] for full, one in pairs]))
+        cpu = float(np.median([full[1] - one[1] for full, one in pairs]))
+        start = float(np.median([one[0] for _, one in pairs]))
+        per_pose[key] = (wall / (n - 1), start, cpu / (n - 1))
     from cdpr_sym.tension.trajectory import solve_trajectory, write_tensions
 
     traj = read_csv(big)
@@ -326,7 +329,7 @@ def main() -> None:
     os.environ.setdefault("PYTHONPATH", str(Path(__file__).resolve().parents[1]))
     table = []
     with tempfile.TemporaryDirectory() as tmp:
-        poses, command = command_rows(args.command_poses, 7, Path(tmp))
+        poses, command = command_rows(args.command_poses, 11, Path(tmp))
         if not args.only_command:
             for spec in [load_robot("ipanema2"), ring_robot(12), ring_robot(16)]:
                 table += bench(spec, args.poses, args.reference_poses, args.repeat, Path(tmp))

@@ -162,6 +162,8 @@ def solve_trajectory(
 
 def _concatenate(parts: list[TensionResult]) -> TensionResult:
     first = parts[0]
+    if len(parts) == 1:
+        return first
     reasons = None
     if any(p.singular_reason is not None for p in parts):
         reasons = np.concatenate(
