@@ -224,19 +224,21 @@ def read_csv(path: str | Path) -> Trajectory:
     return fast if fast is not None else read_checked(path)
 
 
-def _parse_c(body: bytes, start: int, header: list[str], rows: int) -> Trajectory | None:
+def _parse_c(
+    body: bytes, start: int, header: list[str], groups: dict[str, bool], rows: int
+) -> Trajectory | None:
     """The samples of ``body[start:]`` (lines 2, 3, ...) by the C parser
     (:func:`cdpr_sym.floattext.parse_rows`), each value put straight into t, q, q', q'' and
     checked against its bound there, in parts of whole lines on
     :func:`cdpr_sym.threads.thread_count` threads; None when the C library is not available,
     any line is not ``len(header)`` plain decimals, or a value is beyond its bound. The
-    header is checked (:func:`check_columns`); t is not."""
+    header is checked by the caller (:func:`check_columns`, which gives ``groups``); t is
+    not."""
     from cdpr_sym import floattext
     from cdpr_sym.threads import run_parts, thread_count
 
     if not floattext.available():
         return None
-    _, groups = check_columns("", header)  # checked by the caller: the groups
     traj = Trajectory(np.empty(rows), np.empty((rows, 6)), lines=np.arange(2, rows + 2))
     if groups["rates"]:
         traj.qd = np.empty((rows, 6))
@@ -316,12 +318,12 @@ def _read_csv_fast(path: Path, raw: bytes, newlines: int | None = None) -> Traje
     end = body.find(b"\n")
     try:
         header = body[: end if end >= 0 else len(body)].decode("ascii").rstrip("\r").split(",")
-        check_columns(str(path), header)
+        _, groups = check_columns(str(path), header)
     except (UnicodeDecodeError, InputError):
         return None
     start = len(raw) - len(body) + end + 1  # the first sample's line
     rows = newlines - 1 + (0 if body.endswith(b"\n") else 1) if end >= 0 else 0
-    traj = _parse_c(raw, start, header, rows) if rows > 0 else None
+    traj = _parse_c(raw, start, header, groups, rows) if rows > 0 else None
     if traj is not None:
         try:
             return finish(path, traj)
@@ -330,7 +332,9 @@ def _read_csv_fast(path: Path, raw: bytes, newlines: int | None = None) -> Traje
     return _read_csv_pyarrow(path, body, header, newlines)
 
 
-def _read_csv_pyarrow(path: Path, body: bytes, header: list[str], newlines: int) -> Any:
+def _read_csv_pyarrow(
+    path: Path, body: bytes, header: list[str], newlines: int
+) -> Trajectory | None:
     """:func:`_read_csv_fast` by pyarrow (for text the C parser does not take)."""
     import pyarrow as pa
     import pyarrow.csv as pacsv
@@ -400,15 +404,29 @@ def _status_strings(codes: np.ndarray):  # noqa: ANN202 - a pyarrow.StringArray
     )
 
 
+def _float_columns(t: np.ndarray, result: TensionResult) -> dict[str, np.ndarray]:
+    """The output's float columns, contiguous, in file order without the status: t, f1..fm,
+    residual."""
+    m = result.tensions.shape[1]
+    columns = {"t": np.asarray(t, dtype=float)}
+    columns |= {f"f{i + 1}": np.ascontiguousarray(result.tensions[:, i]) for i in range(m)}
+    columns["residual"] = np.asarray(result.residual, dtype=float)
+    return columns
+
+
+def _status_codes(result: TensionResult) -> np.ndarray:
+    """The status codes as indices of STATUS_NAMES (any other code is ``not-converged``, as in
+    :func:`cdpr_sym.tension.problem.status_name`)."""
+    codes = np.asarray(result.status, dtype=np.intp)
+    return np.where((codes >= 0) & (codes < len(STATUS_NAMES)), codes, NOT_CONVERGED)
+
+
 def _table(t: np.ndarray, result: TensionResult):  # noqa: ANN202 - a pyarrow.Table
     import pyarrow as pa
 
-    m = result.tensions.shape[1]
-    status = _status_strings(np.asarray(result.status, dtype=np.intp))
-    columns = {"t": np.asarray(t, dtype=float), "status": status}
-    columns |= {f"f{i + 1}": np.ascontiguousarray(result.tensions[:, i]) for i in range(m)}
-    columns["residual"] = np.asarray(result.residual, dtype=float)
-    return pa.table(columns)
+    floats = _float_columns(t, result)
+    status = {"status": _status_strings(_status_codes(result))}
+    return pa.table({"t": floats.pop("t")} | status | floats)
 
 
 def write_csv(path: str | Path, t: np.ndarray, result: TensionResult) -> None:
@@ -420,15 +438,12 @@ def write_csv(path: str | Path, t: np.ndarray, result: TensionResult) -> None:
     from cdpr_sym import floattext
     from cdpr_sym.threads import map_parts
 
-    m = result.tensions.shape[1]
-    names = ["t", "status"] + [f"f{i + 1}" for i in range(m)] + ["residual"]
+    floats = _float_columns(t, result)
+    names = list(floats)
+    names.insert(1, "status")
     if floattext.available():
-        columns = [np.asarray(t, dtype=float)]
-        columns += [np.ascontiguousarray(result.tensions[:, i]) for i in range(m)]
-        columns.append(np.asarray(result.residual, dtype=float))
-        codes = np.asarray(result.status)
-        codes = np.where((codes >= 0) & (codes < len(STATUS_NAMES)), codes, NOT_CONVERGED)
-        status = (1, codes.astype(np.int8), STATUS_NAMES)
+        columns = list(floats.values())
+        status = (1, _status_codes(result).astype(np.int8), STATUS_NAMES)
 
         def part(a: int, b: int) -> Any:
             return floattext.format_rows(columns, a, b, status)
