@@ -208,9 +208,9 @@ def _read_out(path: Path) -> tuple[np.ndarray, np.ndarray]:
     return np.array([r[1] for r in rows]), np.array([[float(v) for v in r[2:-1]] for r in rows])
 
 
-def command_rows(n: int, repeat: int, folder: Path) -> tuple[int, list[tuple]]:
-    """End-to-end rows of ``tension --trajectory`` (see the module docstring) and the number of
-    poses."""
+def command_rows(n: int, repeat: int, folder: Path) -> tuple[int, list[tuple], dict]:
+    """The number of poses, the end-to-end rows of ``tension --trajectory`` (see the module
+    docstring) and the command's time over the one-thread core's, per path."""
     from cdpr_sym import motion
     from cdpr_sym.tension.trajectory import read_csv
 
@@ -273,6 +273,7 @@ def command_rows(n: int, repeat: int, folder: Path) -> tuple[int, list[tuple]]:
         cpu = float(np.median([full[1] - one[1] for full, one in pairs]))
         start = float(np.median([one[0] for _, one in pairs]))
         per_pose[key] = (wall / (n - 1), start, cpu / (n - 1))
+    from cdpr_sym.tension.stream import solve_csv
     from cdpr_sym.tension.trajectory import solve_trajectory, write_tensions
 
     traj = read_csv(big)
@@ -286,6 +287,7 @@ def command_rows(n: int, repeat: int, folder: Path) -> tuple[int, list[tuple]]:
         "solve": best_time(lambda: solve_trajectory(solver, traj.t, traj.q, traj.qd, traj.qdd), 5)
         / n,
         "write": best_time(lambda: write_tensions(folder / "w.csv", traj.t, solved.result), 5) / n,
+        "blocks": best_time(lambda: solve_csv(solver, big, folder / "b.csv"), 5) / n,
     }
     t_old = per_pose["old"][0]
     cpus = thread_count()
@@ -307,12 +309,14 @@ def command_rows(n: int, repeat: int, folder: Path) -> tuple[int, list[tuple]]:
     ):
         out.append((label, t, "-", "-", f"{t_old / t:.0f}x", "-"))
     for key, label in (
-        ("read", "in-process part: read_csv (C parser + numpy checks)"),
-        ("solve", "in-process part: solve_trajectory, method c (with the acceptance test)"),
-        ("write", "in-process part: write_tensions (C formatter)"),
+        ("blocks", "in-process: solve_csv, the command's block path (parse, solve, format)"),
+        ("read", "in-process, the whole-file path (Parquet, stdout): read_csv"),
+        ("solve", "same: solve_trajectory, method c (with the acceptance test)"),
+        ("write", "same: write_tensions (C formatter)"),
     ):
         out.append((label, parts[key], "-", "-", "-", "-"))
-    return n, out
+    ratios = {key: per_pose[key][0] / core for key in ("new", "new1", "parquet")}
+    return n, out, ratios
 
 
 def main() -> None:
@@ -329,7 +333,7 @@ def main() -> None:
     os.environ.setdefault("PYTHONPATH", str(Path(__file__).resolve().parents[1]))
     table = []
     with tempfile.TemporaryDirectory() as tmp:
-        poses, command = command_rows(args.command_poses, 11, Path(tmp))
+        poses, command, ratios = command_rows(args.command_poses, 11, Path(tmp))
         if not args.only_command:
             for spec in [load_robot("ipanema2"), ring_robot(12), ring_robot(16)]:
                 table += bench(spec, args.poses, args.reference_poses, args.repeat, Path(tmp))
@@ -353,6 +357,11 @@ def main() -> None:
     )
     for label, t, cpu, start, ratio, ratio_cpu in command:
         print(f"| {label} | {1e6 * t:.2f} | {cpu} | {start} | {ratio} | {ratio_cpu} |")
+    print(
+        "\ncommand / core (the one-thread ipanema2_tension_batch of this run; issue 12: at most "
+        f"2): CSV {ratios['new']:.2f}, CSV on 1 thread {ratios['new1']:.2f}, Parquet "
+        f"{ratios['parquet']:.2f}"
+    )
 
 
 if __name__ == "__main__":

@@ -24,11 +24,11 @@ import collections
 import itertools
 import os
 import threading
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
-__all__ = ["thread_count", "split_range", "run_parts", "map_parts"]
+__all__ = ["thread_count", "split_range", "run_parts", "map_parts", "map_items"]
 
 _POOL: ThreadPoolExecutor | None = None
 _POOL_SIZE = 0
@@ -101,25 +101,46 @@ def run_parts(
 def map_parts(
     fn: Callable[[int, int], Any], n: int, size: int, threads: int | None = None
 ) -> Iterator[Any]:
-    """``fn(start, stop)`` on consecutive parts of ``size`` (the last one shorter), at most
-    ``threads`` parts at a time on the pool; the results in order, each as soon as it and
-    those before it are done (so that the caller can write part k while later ones are
-    computed, with the memory of a few parts at a time). An error is raised when its part's
-    result is reached.
+    """``fn(start, stop)`` on consecutive parts of ``size`` (the last one shorter), through
+    :func:`map_items`: at most ``threads`` parts at a time, the results in order.
 
     >>> list(map_parts(lambda a, b: (a, b), 10, 4, threads=2))
     [(0, 4), (4, 8), (8, 10)]
     """
-    parts = iter([(a, min(n, a + size)) for a in range(0, n, max(1, size))])
+    parts = ((a, min(n, a + size)) for a in range(0, n, max(1, size)))
+    return map_items(lambda part: fn(*part), parts, threads)
+
+
+def map_items(
+    fn: Callable[[Any], Any], items: Iterable[Any], threads: int | None = None
+) -> Iterator[Any]:
+    """``fn(item)`` for each item, at most ``threads`` at a time on the pool; the results in
+    order, each as soon as it and those before it are done, so that the caller can write
+    result k while later ones are computed, with the memory of a few items at a time.
+    ``items`` is consumed lazily in the calling thread (it may read a file). An error is
+    raised when its item's result is reached; when the caller stops early, the items not
+    started are cancelled and the running ones waited for.
+
+    >>> list(map_items(lambda x: x * x, range(5), threads=2))
+    [0, 1, 4, 9, 16]
+    """
+    items = iter(items)
     k = thread_count(threads)
     if k == 1:
-        for a, b in parts:
-            yield fn(a, b)
+        for item in items:
+            yield fn(item)
         return
     pool = _pool(k)
-    pending = collections.deque(pool.submit(fn, a, b) for a, b in itertools.islice(parts, k))
-    while pending:
-        result = pending.popleft().result()
-        for a, b in itertools.islice(parts, 1):
-            pending.append(pool.submit(fn, a, b))
-        yield result
+    pending = collections.deque(pool.submit(fn, item) for item in itertools.islice(items, k))
+    try:
+        while pending:
+            result = pending.popleft().result()
+            for item in itertools.islice(items, 1):
+                pending.append(pool.submit(fn, item))
+            yield result
+    finally:
+        for future in pending:
+            future.cancel()
+        for future in pending:
+            if not future.cancelled():
+                future.exception()  # wait; its error, if any, is not the caller's any more

@@ -142,3 +142,47 @@ def test_bad_input_is_a_json_error_document(
     lines = err.strip().splitlines()
     assert len(lines) == 1 and "Traceback" not in err, err
     assert doc["message"] in lines[0]
+
+
+def _infeasible_trajectory(path: Path) -> None:
+    """Three samples at IPAnema 1's home, the second pushed down at 900 m/s^2 (cables cannot
+    push): the second is infeasible."""
+    from cdpr_sym.robot import load_robot
+
+    home = load_robot("ipanema1").home
+    lines = ["t,x,y,z,theta,phi,psi," + ",".join(f"{c}d" for c in "xyz") + ",thetad,phid,psid"]
+    lines[0] += ",xdd,ydd,zdd,thetadd,phidd,psidd"
+    for k, zdd in enumerate((0.0, 900.0, 0.0)):
+        row = [0.01 * k, *home, *[0.0] * 6, 0.0, 0.0, zdd, 0.0, 0.0, 0.0]
+        lines.append(",".join(repr(float(v)) for v in row))
+    path.write_text("\n".join(lines) + "\n")
+
+
+#: Commands whose answer is a "no" (exit 3): the status names it and the message says why.
+NO = {
+    "tension at a pose": (
+        ["tension", "ipanema1", "--wrench", "0", "0", "1e5", "0", "0", "0"],
+        "infeasible",
+    ),
+    "tension along a trajectory": (
+        ["tension", "ipanema1", "--trajectory", "traj.csv", "--out", "f.csv"],
+        "infeasible",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", sorted(NO))
+def test_a_no_carries_its_status_and_message(
+    case: str, tmp_path: Path, monkeypatch, capsys
+) -> None:  # noqa: ANN001
+    monkeypatch.chdir(tmp_path)
+    _infeasible_trajectory(tmp_path / "traj.csv")
+    argv, status = NO[case]
+    code, out, err = _run([*argv, "--json"], capsys)
+    doc = json.loads(out)
+    assert code == 3, err
+    assert doc["status"] == status and doc.get("feasible") is False
+    assert doc["message"] and doc["message"] in err
+    if "--out" in argv:
+        assert doc["files"] == ["f.csv"] and (tmp_path / "f.csv").is_file()
+        assert doc["message"].startswith("at t = 0.01 s (line 3 of traj.csv): infeasible")

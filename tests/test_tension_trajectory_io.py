@@ -309,3 +309,24 @@ def test_auto_falls_back_to_fast_without_a_working_compiler(
         np.testing.assert_array_equal(doc["tensions"], expected.tensions)
     status, _, err = run(capsys, *argv, "--method", "c")
     assert status == 2 and "C compiler" in err and err.count("\n") == 1, err
+
+
+def test_out_dash_writes_the_rows_to_stdout(tmp_path: Path) -> None:
+    """``--out -``: the same bytes on stdout as in the file of ``--out f.csv`` (the whole-file
+    path there, the block path for the file), the summary on stderr; with --json a JSON error
+    (stdout cannot hold both), exit 2."""
+    import subprocess
+    import sys
+
+    src = tmp_path / "eight.csv"
+    figure_eight_file(src, size=9.0)
+    cli = [sys.executable, "-m", "cdpr_sym", "tension", "ipanema2", "--trajectory", str(src)]
+    to_file = subprocess.run([*cli, "--out", str(tmp_path / "f.csv")], capture_output=True)
+    to_stdout = subprocess.run([*cli, "--out", "-"], capture_output=True, cwd=tmp_path)
+    assert to_file.returncode == to_stdout.returncode == 3, to_stdout.stderr
+    assert to_stdout.stdout == (tmp_path / "f.csv").read_bytes()
+    assert b"wrote stdout" in to_stdout.stderr and not (tmp_path / "-").exists()
+    both = subprocess.run([*cli, "--out", "-", "--json"], capture_output=True, cwd=tmp_path)
+    assert both.returncode == 2
+    doc = json.loads(both.stdout)
+    assert doc["status"] == "error" and "--out -" in doc["message"]

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from cdpr_sym.cli.common import (
     add_force_argument,
@@ -13,6 +14,9 @@ from cdpr_sym.cli.common import (
     pose_argument,
 )
 from cdpr_sym.errors import InputError
+
+if TYPE_CHECKING:
+    from cdpr_sym.tension.trajectory import TrajectorySummary
 
 #: The names of the Python API (:class:`cdpr_sym.tension.TensionSolver`); tested equal to
 #: cdpr_sym.tension.OBJECTIVES and METHODS + auto.
@@ -64,7 +68,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--out",
         metavar="OUT.csv",
-        help="output of --trajectory: .parquet writes Parquet, any other name CSV",
+        help="output of --trajectory: .parquet writes Parquet, any other name CSV, - the CSV "
+        "to stdout",
     )
     add_force_argument(parser)
     parser.add_argument(
@@ -218,61 +223,88 @@ def _run_trajectory(args: argparse.Namespace) -> int:
 
     from cdpr_sym.atomic import check_output
     from cdpr_sym.cli.common import ProgressBar, print_json
-    from cdpr_sym.memory import check_memory
-    from cdpr_sym.tension.trajectory import read_trajectory, solve_trajectory, write_tensions
     from cdpr_sym.tension.trajfile import is_parquet
 
     if args.trajectory is None:
         raise InputError("--out needs --trajectory IN.csv (or IN.parquet)")
     if args.out is None:
-        raise InputError("--trajectory needs --out OUT.csv (or OUT.parquet)")
+        raise InputError("--trajectory needs --out OUT.csv (or OUT.parquet, or - for stdout)")
     for flag in ("q", "qd", "qdd"):
         if getattr(args, flag) is not None:
             raise InputError(f"--{flag} cannot be combined with --trajectory")
-    src, dst = Path(args.trajectory), Path(args.out)
+    src = Path(args.trajectory)
     if not src.is_file():
         raise InputError(f"--trajectory: {src}: no such file")
-    if dst.exists() and (dst.resolve() == src.resolve() or dst.samefile(src)):
-        raise InputError(f"--out: {dst} is the input file; refusing to overwrite it")
-    check_output(dst, args.force, "--out")
-    traj = read_trajectory(src)
+    stdout = args.out == "-"
+    if stdout and args.json:
+        raise InputError("--out -: the rows go to stdout, which --json needs; give a file")
+    dst = Path(args.out)
+    if not stdout:
+        if dst.exists() and (dst.resolve() == src.resolve() or dst.samefile(src)):
+            raise InputError(f"--out: {dst} is the input file; refusing to overwrite it")
+        check_output(dst, args.force, "--out")
     solver = _solver(args)
+    w_ext = None if args.wrench is None else np.array(args.wrench, dtype=float)
+    bar = ProgressBar("tension")
+    summary = None
+    if not (stdout or is_parquet(src) or is_parquet(dst)):
+        from cdpr_sym.tension.stream import solve_csv
+
+        summary = solve_csv(solver, src, dst, w_ext, progress=bar)
+    if summary is None:  # Parquet, stdout, or a file the block path leaves to the whole reader
+        summary = _whole_file(solver, src, dst, w_ext, bar, stdout)
+    where = "stdout" if stdout else str(dst)
+    print(f"cdpr-sym tension: {summary.text()}; wrote {where}", file=sys.stderr)
+    unit = "row" if is_parquet(src) else "line"
+    message = None
+    if summary.first is not None:
+        t, line, _, reason = summary.first
+        message = f"at t = {t:g} s ({unit} {line} of {src}): {reason}"
+        print(f"cdpr-sym tension: {message}", file=sys.stderr)
+    if args.json:
+        optimal, infeasible, singular, stuck = summary.counts
+        doc = {
+            "robot": solver.spec.name,
+            "status": "ok" if summary.first is None else summary.first[2],
+            "feasible": summary.first is None,
+            "trajectory": str(src),
+            "out": str(dst),
+            "files": [dst.name],
+            "poses": summary.poses,
+            "optimal": optimal,
+            "infeasible": infeasible,
+            "singular": singular,
+            "not_converged": stuck,
+            "first_infeasible_t": None if summary.first is None else summary.first[0],
+            "objective": solver.objective.name,
+            "method": summary.method,
+        }
+        if message is not None:
+            doc["message"] = message
+        print_json(doc)
+    return 3 if summary.first is not None else 0
+
+
+def _whole_file(
+    solver: Any, src: Path, dst: Path, w_ext: Any, bar: Any, stdout: bool
+) -> TrajectorySummary:
+    """Read the whole trajectory, solve, write (to stdout when ``stdout``)."""
+    from cdpr_sym.memory import check_memory
+    from cdpr_sym.tension.trajectory import read_trajectory, solve_trajectory, write_tensions
+    from cdpr_sym.tension.trajfile import write_csv_to
+
+    traj = read_trajectory(src)
     m = solver.spec.num_cables
     check_memory(
         traj.t.size * 8.0 * (4 * m + 40), f"the tensions of {traj.t.size} samples x {m} cables"
     )
-    w_ext = None if args.wrench is None else np.array(args.wrench, dtype=float)
-    bar = ProgressBar("tension")
     try:
         out = solve_trajectory(solver, traj.t, traj.q, traj.qd, traj.qdd, w_ext, progress=bar)
     except InputError as exc:  # derivatives from the samples: name the file
         raise InputError(f"{src}: {exc}") from None
-    write_tensions(dst, out.t, out.result)
-    res = out.result
-    summary = out.summary()
-    print(f"cdpr-sym tension: {summary}; wrote {dst}", file=sys.stderr)
-    bad = np.flatnonzero(res.status != 0)
-    unit = "row" if is_parquet(src) else "line"
-    if bad.size:
-        k = int(bad[0])
-        print(
-            f"cdpr-sym tension: at t = {out.t[k]:g} s ({unit} {int(traj.lines[k])} of {src}): "
-            f"{res.reason(k)}",
-            file=sys.stderr,
-        )
-    if args.json:
-        print_json(
-            {
-                "robot": solver.spec.name,
-                "trajectory": str(src),
-                "out": str(dst),
-                "poses": len(res),
-                "optimal": int(np.sum(res.status == 0)),
-                "infeasible": int(np.sum(res.status == 1)),
-                "singular": int(np.sum(res.status == 2)),
-                "first_infeasible_t": out.first_infeasible_t,
-                "objective": res.objective,
-                "method": res.method,
-            }
-        )
-    return 3 if bad.size else 0
+    if stdout:
+        write_csv_to(sys.stdout.buffer, out.t, out.result)
+        sys.stdout.buffer.flush()
+    else:
+        write_tensions(dst, out.t, out.result)
+    return out.summarize(traj.lines)

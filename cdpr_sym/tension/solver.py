@@ -359,17 +359,28 @@ class TensionSolver:
             self._reference = ReferenceSolver(self.spec.fmin, self.spec.fmax)
         return self._reference
 
+    def prepare(self) -> None:
+        """Build now what :meth:`solve` would build on its first call: the C library of the
+        ``c`` method (from the compile cache when it is there). With ``method="auto"`` and
+        no usable compiler after all, the method becomes ``fast``. After this, :meth:`solve`
+        may be called from several threads at once (each call computes into its own
+        arrays)."""
+        if self.method != "c" or self._c is not None:
+            return
+        from cdpr_sym.ccache.compiler import CompilerError
+        from cdpr_sym.tension.csolver import CTension
+
+        try:
+            self._c = CTension(self.spec, model=self._model)
+        except CompilerError:
+            if not self._auto:
+                raise
+            self.method = "fast"  # auto: no usable compiler after all
+
     def _solve_c(self, q: np.ndarray, qd: Any, qdd: Any, w_ext: Any) -> TensionResult:
         if self._c is None:
-            from cdpr_sym.ccache.compiler import CompilerError
-            from cdpr_sym.tension.csolver import CTension
-
-            try:
-                self._c = CTension(self.spec, model=self._model)
-            except CompilerError:
-                if not self._auto:
-                    raise
-                self.method = "fast"  # auto: no usable compiler after all
+            self.prepare()
+            if self.method != "c":
                 return self.solve(q, qd, qdd, w_ext)  # q is (N, 6) here: a batch result
         n = q.shape[0]
         qd, qdd, w_ext = (

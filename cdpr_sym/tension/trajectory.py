@@ -24,7 +24,7 @@ import numpy as np
 
 from cdpr_sym.errors import InputError
 from cdpr_sym.tension.csvcheck import count_lines as _count_lines  # noqa: F401 - tests, memory
-from cdpr_sym.tension.problem import INFEASIBLE, OPTIMAL, TensionResult
+from cdpr_sym.tension.problem import OPTIMAL, TensionResult, status_name
 from cdpr_sym.tension.trajfile import (  # noqa: F401 - the file API, re-exported
     ACCELERATION_BOUND,
     ACCELERATIONS,
@@ -83,7 +83,7 @@ class TrajectoryResult:
 
     @property
     def infeasible(self) -> int:
-        """Number of samples that are not optimal (infeasible or singular)."""
+        """Number of samples that are not optimal (infeasible, singular or not converged)."""
         return int(np.sum(self.result.status != OPTIMAL))
 
     @property
@@ -92,18 +92,63 @@ class TrajectoryResult:
         bad = np.flatnonzero(self.result.status != OPTIMAL)
         return float(self.t[bad[0]]) if bad.size else None
 
-    def summary(self) -> str:
-        """``N poses, K infeasible (first at t = ...)`` for stderr."""
+    def summarize(self, lines: np.ndarray | None = None) -> TrajectorySummary:
+        """The counts and the first sample that is not optimal; ``lines``: each sample's line
+        (or row) in its file, for :attr:`TrajectorySummary.first` (default: 1, 2, ...)."""
         res = self.result
-        n = len(res)
-        inf = int(np.sum(res.status == INFEASIBLE))
-        sing = int(np.sum(res.status != OPTIMAL)) - inf
-        text = f"{n} poses, {inf} infeasible"
-        if sing:
-            text += f", {sing} singular"
-        first = self.first_infeasible_t
-        if first is not None:
-            text += f" (first not optimal at t = {first:g} s)"
+        bad = np.flatnonzero(res.status != OPTIMAL)
+        first = None
+        if bad.size:
+            k = int(bad[0])
+            line = int(lines[k]) if lines is not None else k + 1
+            first = (float(self.t[k]), line, status_name(int(res.status[k])), res.reason(k))
+        return TrajectorySummary(len(res), status_counts(res.status), first, res.method)
+
+    def summary(self) -> str:
+        """``N poses, K infeasible (first not optimal at t = ...)`` for stderr."""
+        return self.summarize().text()
+
+
+def status_counts(status: np.ndarray) -> tuple[int, int, int, int]:
+    """Samples that are optimal, infeasible, singular and not converged (any other code)."""
+    codes = np.asarray(status)
+    known = np.bincount(codes[(codes >= 0) & (codes < 3)].astype(np.intp), minlength=3)
+    return int(known[0]), int(known[1]), int(known[2]), int(codes.size - known.sum())
+
+
+@dataclasses.dataclass
+class TrajectorySummary:
+    """What the tensions along a trajectory came to, without the rows.
+
+    Attributes
+    ----------
+    poses : int
+        Samples.
+    counts : tuple of int
+        Samples that are optimal, infeasible, singular and not converged.
+    first : tuple or None
+        The first sample that is not optimal: (t, its line or row in the file, its status
+        name, the one-line reason), or None.
+    method : str
+        The method that solved.
+    """
+
+    poses: int
+    counts: tuple[int, int, int, int]
+    first: tuple[float, int, str, str] | None
+    method: str
+
+    def text(self) -> str:
+        """``N poses, K infeasible[, S singular][, C not converged] (first not optimal at t =
+        ... s)`` for stderr."""
+        _, infeasible, singular, stuck = self.counts
+        text = f"{self.poses} poses, {infeasible} infeasible"
+        if singular:
+            text += f", {singular} singular"
+        if stuck:
+            text += f", {stuck} not converged"
+        if self.first is not None:
+            text += f" (first not optimal at t = {self.first[0]:g} s)"
         return text
 
 

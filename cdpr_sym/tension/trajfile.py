@@ -431,8 +431,15 @@ def _table(t: np.ndarray, result: TensionResult):  # noqa: ANN202 - a pyarrow.Ta
 
 def write_csv(path: str | Path, t: np.ndarray, result: TensionResult) -> None:
     """Write ``t,status,f1..fm,residual`` as CSV (floats in shortest round-trip form, ``nan``
-    where not optimal), atomically. The rows are formatted in parts of :data:`WRITE_PART` rows
-    on :func:`cdpr_sym.threads.thread_count` threads, by the C formatter of
+    where not optimal), atomically (:func:`write_csv_to` on a temporary file)."""
+    with atomic_path(Path(path), "out") as tmp, tmp.open("wb") as handle:
+        write_csv_to(handle, t, result)
+
+
+def write_csv_to(handle: Any, t: np.ndarray, result: TensionResult) -> None:
+    """Write the CSV of :func:`write_csv` to a binary file object (e.g.
+    ``sys.stdout.buffer``). The rows are formatted in parts of :data:`WRITE_PART` rows on
+    :func:`cdpr_sym.threads.thread_count` threads, by the C formatter of
     :mod:`cdpr_sym.floattext` (or pyarrow without a C compiler), and written in order as they
     are done (a few parts in memory at a time)."""
     from cdpr_sym import floattext
@@ -460,10 +467,9 @@ def write_csv(path: str | Path, t: np.ndarray, result: TensionResult) -> None:
             pacsv.write_csv(table.slice(a, b - a), sink, options)
             return sink.getvalue()
 
-    with atomic_path(Path(path), "out") as tmp, tmp.open("wb") as handle:
-        handle.write((",".join(names) + "\n").encode("ascii"))
-        for text in map_parts(part, len(t), WRITE_PART):
-            handle.write(text)
+    handle.write((",".join(names) + "\n").encode("ascii"))
+    for text in map_parts(part, len(t), WRITE_PART):
+        handle.write(text)
 
 
 #: Rows per part of the CSV writer (about 1.5 MB of text with 8 cables).

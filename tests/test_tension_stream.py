@@ -1,0 +1,176 @@
+"""The block path of `tension --trajectory` (cdpr_sym.tension.stream, issue 12).
+
+Reference: the whole-file path on the same file (read_trajectory, solve_trajectory,
+write_csv), whose output the block path must reproduce byte for byte, with the same summary
+(counts, the first sample that is not optimal with its line and reason). Every file the block
+path does not take must give None with nothing written, so that the CLI's whole-file reader
+decides it (and names the error).
+"""
+
+from __future__ import annotations
+
+import shutil
+import tracemalloc
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cdpr_sym import motion
+from cdpr_sym.robot import load_robot
+from cdpr_sym.tension import TensionSolver
+from cdpr_sym.tension.stream import solve_csv
+from cdpr_sym.tension.trajectory import read_trajectory, solve_trajectory
+from cdpr_sym.tension.trajfile import ACCELERATIONS, POSE, RATES, write_csv
+
+needs_cc = pytest.mark.skipif(shutil.which("cc") is None, reason="needs a C compiler (cc)")
+COLUMNS = ("t",) + POSE + RATES + ACCELERATIONS
+
+
+@pytest.fixture(scope="module")
+def solver() -> TensionSolver:
+    return TensionSolver("ipanema2", method="auto")
+
+
+def samples(n: int, size: float = 9.0) -> np.ndarray:
+    """(n, 19) t, q, q', q'' of a figure eight of IPAnema 2 (9 m wide by default: it leaves
+    the wrench-feasible set, infeasible rows among optimal ones), at the rate that gives about
+    n samples within the velocity limits of cdpr_sym.motion."""
+    spec = load_robot("ipanema2")
+    move = motion.figure_eight(spec.home, width=size, height=0.5 * size, duration=1.0, rate=1.0)
+    rate = n / move.duration
+    move = motion.figure_eight(spec.home, width=size, height=0.5 * size, duration=1.0, rate=rate)
+    return np.column_stack([move.t, move.q, move.qd, move.qdd])[:n]
+
+
+def write(path: Path, data: np.ndarray, names=COLUMNS, newline="\n", bom=False, last=True):  # noqa: ANN001, ANN201
+    """A trajectory CSV of the rows of ``data`` (columns in the order of ``names``)."""
+    order = [COLUMNS.index(name) for name in names]
+    lines = [",".join(names)] + [",".join(repr(float(v)) for v in row[order]) for row in data]
+    text = newline.join(lines) + (newline if last else "")
+    path.write_bytes((b"\xef\xbb\xbf" if bom else b"") + text.encode("ascii"))
+    return path
+
+
+def whole(solver: TensionSolver, src: Path, dst: Path, w_ext=None):  # noqa: ANN001, ANN201
+    """The whole-file path's output and summary (the reference)."""
+    traj = read_trajectory(src)
+    out = solve_trajectory(solver, traj.t, traj.q, traj.qd, traj.qdd, w_ext)
+    write_csv(dst, out.t, out.result)
+    return dst.read_bytes(), out.summarize(traj.lines)
+
+
+@needs_cc
+@pytest.mark.parametrize("block", [150, 4096, 1 << 18])
+@pytest.mark.parametrize("threads", [1, 2])
+def test_block_path_writes_the_whole_file_paths_bytes(
+    solver: TensionSolver, tmp_path: Path, block: int, threads: int
+) -> None:
+    """Optimal and infeasible rows, blocks from shorter than a line (150 bytes: the line is
+    carried over) to the default; the same bytes and the same summary."""
+    src = write(tmp_path / "in.csv", samples(2000))
+    expected, summary = whole(solver, src, tmp_path / "ref.csv")
+    assert 0 < summary.counts[1] < summary.poses  # both kinds of rows are there
+    got = solve_csv(solver, src, tmp_path / "out.csv", block=block, threads=threads)
+    assert (tmp_path / "out.csv").read_bytes() == expected
+    assert got == summary
+
+
+@needs_cc
+def test_singular_and_infeasible_rows_crlf_bom_column_order_no_last_newline(
+    solver: TensionSolver, tmp_path: Path
+) -> None:
+    """Euler-singular rows (phi = pi/2), a row whose acceleration no tensions supply, CRLF
+    line ends, a byte-order mark, the columns in another order and no line break after the
+    last line: the same bytes and summary as the whole-file path, the first bad row's line."""
+    data = samples(600, size=0.5)
+    data[100, 5] = np.pi / 2  # phi
+    data[101:103, 5] = -np.pi / 2
+    data[50, 13:16] = [0.0, 0.0, 900.0]  # zdd: the cables cannot push
+    names = COLUMNS[::-1]
+    src = write(tmp_path / "in.csv", data, names, newline="\r\n", bom=True, last=False)
+    expected, summary = whole(solver, src, tmp_path / "ref.csv")
+    got = solve_csv(solver, src, tmp_path / "out.csv", block=2000)
+    assert (tmp_path / "out.csv").read_bytes() == expected
+    assert got == summary
+    assert summary.counts[2] == 3 and summary.counts[1] >= 1
+    assert got.first[:3] == (float(data[50, 0]), 52, "infeasible")  # line 1 is the header
+
+
+def test_fast_method_and_an_external_wrench(tmp_path: Path) -> None:
+    """Any method, not only the C one; w_ext at every sample."""
+    fast = TensionSolver("ipanema2", method="fast")
+    src = write(tmp_path / "in.csv", samples(200))
+    w_ext = np.array([5.0, -3.0, 40.0, 0.5, 0.0, -0.2])
+    expected, summary = whole(fast, src, tmp_path / "ref.csv", w_ext)
+    got = solve_csv(fast, src, tmp_path / "out.csv", w_ext, block=3000)
+    assert (tmp_path / "out.csv").read_bytes() == expected
+    assert got == summary and got.method == "fast"
+
+
+def _no_derivatives(path: Path, data: np.ndarray) -> None:
+    write(path, data[:, :7], COLUMNS[:7])
+
+
+def _blank_line(path: Path, data: np.ndarray) -> None:
+    write(path, data)
+    lines = path.read_text().splitlines(keepends=True)
+    path.write_text("".join(lines[:30] + ["\n"] + lines[30:]))
+
+
+def _nan(path: Path, data: np.ndarray) -> None:
+    data = data.copy()
+    data[40, 2] = np.nan
+    write(path, data)
+
+
+def _beyond_bound(path: Path, data: np.ndarray) -> None:
+    data = data.copy()
+    data[70, 1] = 2e6  # x beyond POSE_BOUND
+    write(path, data)
+
+
+def _t_back_across_blocks(path: Path, data: np.ndarray) -> None:
+    data = data.copy()
+    data[150:, 0] -= 10.0  # a step back between two blocks of 2000 bytes
+    write(path, data)
+
+
+def _header_only(path: Path, data: np.ndarray) -> None:
+    path.write_text(",".join(COLUMNS) + "\n")
+
+
+@pytest.mark.parametrize(
+    "make",
+    [_no_derivatives, _blank_line, _nan, _beyond_bound, _t_back_across_blocks, _header_only],
+)
+def test_files_the_block_path_leaves_to_the_whole_reader(
+    solver: TensionSolver, tmp_path: Path, make
+) -> None:  # noqa: ANN001
+    """None, the old output left as it was and no temporary file next to it."""
+    src = tmp_path / "in.csv"
+    make(src, samples(300, size=0.5))
+    dst = tmp_path / "out.csv"
+    dst.write_text("old\n")
+    assert solve_csv(solver, src, dst, block=2000) is None
+    assert dst.read_text() == "old\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["in.csv", "out.csv"]
+
+
+@needs_cc
+def test_memory_is_bounded_by_the_block_not_the_file(solver: TensionSolver, tmp_path: Path) -> None:
+    """40,000 samples (6 MB of CSV): the block path's peak of traced memory (numpy and Python
+    objects) stays under 8 MB, the whole-file path's is over 15 MB (the samples, the results and
+    the text)."""
+    src = write(tmp_path / "in.csv", samples(40_000, size=0.5))
+    peaks = []
+    for run in (
+        lambda: solve_csv(solver, src, tmp_path / "a.csv"),
+        lambda: whole(solver, src, tmp_path / "b.csv"),
+    ):
+        tracemalloc.start()
+        run()
+        peaks.append(tracemalloc.get_traced_memory()[1])
+        tracemalloc.stop()
+    assert (tmp_path / "a.csv").read_bytes() == (tmp_path / "b.csv").read_bytes()
+    assert peaks[0] < 8e6 < 15e6 < peaks[1], peaks
