@@ -20,8 +20,9 @@ from cdpr_sym import motion
 from cdpr_sym.robot import load_robot
 from cdpr_sym.tension import TensionSolver
 from cdpr_sym.tension.stream import solve_csv
+from cdpr_sym.tension.tensionfile import write_csv
 from cdpr_sym.tension.trajectory import read_trajectory, solve_trajectory
-from cdpr_sym.tension.trajfile import ACCELERATIONS, POSE, RATES, write_csv
+from cdpr_sym.tension.trajfile import ACCELERATIONS, POSE, RATES
 
 needs_cc = pytest.mark.skipif(shutil.which("cc") is None, reason="needs a C compiler (cc)")
 COLUMNS = ("t",) + POSE + RATES + ACCELERATIONS

@@ -290,8 +290,8 @@ def _whole_file(
 ) -> TrajectorySummary:
     """Read the whole trajectory, solve, write (to stdout when ``stdout``)."""
     from cdpr_sym.memory import check_memory
+    from cdpr_sym.tension.tensionfile import write_csv_to
     from cdpr_sym.tension.trajectory import read_trajectory, solve_trajectory, write_tensions
-    from cdpr_sym.tension.trajfile import write_csv_to
 
     traj = read_trajectory(src)
     m = solver.spec.num_cables

@@ -10,7 +10,7 @@ three steps: the whole-file path (read every sample, solve them all, format them
 about 800 bytes of fresh memory per sample, which costs more than the parsing in a new
 process (page faults).
 
-The output is the same file, byte for byte, as :func:`cdpr_sym.tension.trajfile.write_csv`
+The output is the same file, byte for byte, as :func:`cdpr_sym.tension.tensionfile.write_csv`
 of :func:`cdpr_sym.tension.trajectory.solve_trajectory` on the same samples (every pose is
 solved by the same code on the same inputs; tests/test_tension_stream.py). The block path takes
 the well-formed files of the common case only, and :func:`solve_csv` returns None for any other
@@ -39,16 +39,9 @@ import numpy as np
 from cdpr_sym.atomic import atomic_path
 from cdpr_sym.errors import InputError
 from cdpr_sym.tension.problem import OPTIMAL, STATUS_NAMES, status_name
+from cdpr_sym.tension.tensionfile import _float_columns, _status_codes
 from cdpr_sym.tension.trajectory import TrajectorySummary, status_counts
-from cdpr_sym.tension.trajfile import (
-    ACCELERATIONS,
-    BOUND,
-    POSE,
-    RATES,
-    _float_columns,
-    _status_codes,
-    check_columns,
-)
+from cdpr_sym.tension.trajfile import ACCELERATIONS, BOUND, POSE, RATES, check_columns
 
 #: Bytes of CSV text read per block (about 1,700 samples of 19 values).
 BLOCK = 1 << 18

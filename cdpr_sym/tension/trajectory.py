@@ -1,8 +1,9 @@
 """Tensions along a trajectory: derivatives from samples, solving at every sample.
 
-Files (CSV or Parquet in and out, by the extension) are :mod:`cdpr_sym.tension.trajfile`,
-re-exported here: :func:`read_trajectory`, :func:`read_csv`, :func:`read_parquet`,
-:func:`write_tensions`, :func:`write_csv`, :func:`write_parquet`.
+Files (CSV or Parquet in and out, by the extension) are :mod:`cdpr_sym.tension.trajfile` and
+:mod:`cdpr_sym.tension.tensionfile`, re-exported here: :func:`read_trajectory`,
+:func:`read_csv`, :func:`read_parquet`, :func:`write_tensions`, :func:`write_csv`,
+:func:`write_parquet`.
 
 Derivatives, when a group is absent, come from the samples by second-order finite
 differences on the (possibly non-uniform) time grid, :func:`numpy.gradient` with
@@ -25,6 +26,11 @@ import numpy as np
 from cdpr_sym.errors import InputError
 from cdpr_sym.tension.csvcheck import count_lines as _count_lines  # noqa: F401 - tests, memory
 from cdpr_sym.tension.problem import OPTIMAL, TensionResult, status_name
+from cdpr_sym.tension.tensionfile import (  # noqa: F401 - the output's API, re-exported
+    write_csv,
+    write_parquet,
+    write_tensions,
+)
 from cdpr_sym.tension.trajfile import (  # noqa: F401 - the file API, re-exported
     ACCELERATION_BOUND,
     ACCELERATIONS,
@@ -38,9 +44,6 @@ from cdpr_sym.tension.trajfile import (  # noqa: F401 - the file API, re-exporte
     read_csv,
     read_parquet,
     read_trajectory,
-    write_csv,
-    write_parquet,
-    write_tensions,
 )
 
 _BYTES_PER_LINE = BYTES_PER_LINE
