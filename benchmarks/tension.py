@@ -259,26 +259,35 @@ def command_rows(n: int, repeat: int, folder: Path) -> tuple[int, list[tuple], d
         file=sys.stderr,
     )
     # -- timing -----------------------------------------------------------------------------
-    per_pose = {}
-    for key, (_, src, small, dst, _) in paths.items():
-        # the whole file and its first sample alternately, in pairs: the median of the pairs'
-        # differences (the load drifts between pairs, and the start-up of about 0.3 s varies
-        # by more than the best of a few runs can settle)
-        env = {"CDPR_SYM_THREADS": "1"} if key == "new1" else None
-        pairs = [
-            (_wall(argv(key, src, dst), env), _wall(argv(key, small, "s-" + dst), env))
-            for _ in range(repeat)
-        ]
-        wall = float(np.median([full[0] - one[0] for full, one in pairs]))
-        cpu = float(np.median([full[1] - one[1] for full, one in pairs]))
-        start = float(np.median([one[0] for _, one in pairs]))
-        per_pose[key] = (wall / (n - 1), start, cpu / (n - 1))
     from cdpr_sym.tension.stream import solve_csv
     from cdpr_sym.tension.trajectory import solve_trajectory, write_tensions
 
     traj = read_csv(big)
     ctension = CTension(spec)
-    core = best_time(lambda: ctension.solve(traj.q, traj.qd, traj.qdd, None, "midpoint"), 5) / n
+
+    def core_now() -> float:
+        """The one-thread core on the same states, per pose, now (best of 3)."""
+        return best_time(lambda: ctension.solve(traj.q, traj.qd, traj.qdd, None), 3) / n
+
+    per_pose, over_core, cores = {}, {}, []
+    for key, (_, src, small, dst, _) in paths.items():
+        # the whole file and its first sample alternately, in pairs: the median of the pairs'
+        # differences (the load drifts between pairs, and the start-up of about 0.3 s varies
+        # by more than the best of a few runs can settle); the core is timed with each pair,
+        # so that the command over the core compares the same minutes
+        env = {"CDPR_SYM_THREADS": "1"} if key == "new1" else None
+        pairs = [
+            (_wall(argv(key, src, dst), env), _wall(argv(key, small, "s-" + dst), env), core_now())
+            for _ in range(repeat)
+        ]
+        wall = float(np.median([full[0] - one[0] for full, one, _ in pairs]))
+        cpu = float(np.median([full[1] - one[1] for full, one, _ in pairs]))
+        start = float(np.median([one[0] for _, one, _ in pairs]))
+        per_pose[key] = (wall / (n - 1), start, cpu / (n - 1))
+        ratios = [(full[0] - one[0]) / (n - 1) / c for full, one, c in pairs]
+        over_core[key] = float(np.median(ratios))
+        cores += [c for _, _, c in pairs]
+    core = float(np.median(cores))
     core_all = best_time(lambda: ctension.tensions(traj.q, traj.qd, traj.qdd, None), 5) / n
     solver = TensionSolver(spec, method="auto")
     solved = solve_trajectory(solver, traj.t, traj.q, traj.qd, traj.qdd)
@@ -304,7 +313,7 @@ def command_rows(n: int, repeat: int, folder: Path) -> tuple[int, list[tuple], d
         for label, (t, start, cpu) in rows
     ]
     for label, t in (
-        ("generated core ipanema2_tension_batch, in-process, 1 thread", core),
+        ("generated core ipanema2_tension_batch, in-process, 1 thread (median)", core),
         (f"same core without W out (CTension.tensions), {cpus} threads", core_all),
     ):
         out.append((label, t, "-", "-", f"{t_old / t:.0f}x", "-"))
@@ -315,8 +324,7 @@ def command_rows(n: int, repeat: int, folder: Path) -> tuple[int, list[tuple], d
         ("write", "same: write_tensions (C formatter)"),
     ):
         out.append((label, parts[key], "-", "-", "-", "-"))
-    ratios = {key: per_pose[key][0] / core for key in ("new", "new1", "parquet")}
-    return n, out, ratios
+    return n, out, over_core
 
 
 def main() -> None:
@@ -358,9 +366,9 @@ def main() -> None:
     for label, t, cpu, start, ratio, ratio_cpu in command:
         print(f"| {label} | {1e6 * t:.2f} | {cpu} | {start} | {ratio} | {ratio_cpu} |")
     print(
-        "\ncommand / core (the one-thread ipanema2_tension_batch of this run; issue 12: at most "
-        f"2): CSV {ratios['new']:.2f}, CSV on 1 thread {ratios['new1']:.2f}, Parquet "
-        f"{ratios['parquet']:.2f}"
+        "\ncommand / core (each pair's per-pose time over the one-thread core timed with it, "
+        f"median of the pairs; issue 12: at most 2): CSV {ratios['new']:.2f}, CSV on 1 thread "
+        f"{ratios['new1']:.2f}, Parquet {ratios['parquet']:.2f}"
     )
 
 

@@ -252,7 +252,7 @@ def _run_trajectory(args: argparse.Namespace) -> int:
 
         summary = solve_csv(solver, src, dst, w_ext, progress=bar)
     if summary is None:  # Parquet, stdout, or a file the block path leaves to the whole reader
-        summary = _whole_file(solver, src, dst, w_ext, bar, stdout)
+        summary = _whole_file(solver, src, dst, w_ext, ProgressBar("tension"), stdout)
     where = "stdout" if stdout else str(dst)
     print(f"cdpr-sym tension: {summary.text()}; wrote {where}", file=sys.stderr)
     unit = "row" if is_parquet(src) else "line"
