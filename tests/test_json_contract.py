@@ -158,15 +158,28 @@ def _infeasible_trajectory(path: Path) -> None:
     path.write_text("\n".join(lines) + "\n")
 
 
-#: Commands whose answer is a "no" (exit 3): the status names it and the message says why.
+#: Commands whose answer is a "no" (exit 3): the status names it, the command's own boolean is
+#: false and the message says why.
 NO = {
     "tension at a pose": (
         ["tension", "ipanema1", "--wrench", "0", "0", "1e5", "0", "0", "0"],
         "infeasible",
+        "feasible",
     ),
     "tension along a trajectory": (
         ["tension", "ipanema1", "--trajectory", "traj.csv", "--out", "f.csv"],
         "infeasible",
+        "feasible",
+    ),
+    "hinf auditing the paper's P": (
+        ["hinf", "--P", "1.8", "0.8", "0.8", "0.8"],
+        "does-not-hold",
+        "holds",
+    ),
+    "workspace at a pose outside": (
+        ["workspace", "ipanema1", "--pose", "5", "5", "5", "0", "0", "0"],
+        "infeasible",
+        "inside",
     ),
 }
 
@@ -177,11 +190,11 @@ def test_a_no_carries_its_status_and_message(
 ) -> None:  # noqa: ANN001
     monkeypatch.chdir(tmp_path)
     _infeasible_trajectory(tmp_path / "traj.csv")
-    argv, status = NO[case]
+    argv, status, verdict = NO[case]
     code, out, err = _run([*argv, "--json"], capsys)
     doc = json.loads(out)
     assert code == 3, err
-    assert doc["status"] == status and doc.get("feasible") is False
+    assert doc["status"] == status and doc[verdict] is False
     assert doc["message"] and doc["message"] in err
     if "--out" in argv:
         assert doc["files"] == ["f.csv"] and (tmp_path / "f.csv").is_file()

@@ -77,7 +77,9 @@ def test_paper_design_json(capsys):
 def test_given_P_json(capsys):
     code, doc = run_json(capsys, "--P", "1.8", "0.8", "0.8", "0.8")
     assert code == 3  # the paper's P62 does not satisfy (60) with Q = I
-    assert set(doc) == TOP_KEYS | {"given_P"}
+    assert set(doc) == TOP_KEYS | {"given_P", "message"}  # a "no" says why (docs/json.md)
+    assert doc["message"] == "does not hold: " + "; ".join(doc["reasons"])
+    assert "residual norm 12.72" in doc["message"]
     g = doc["given_P"]
     assert set(g) == GIVEN_P_KEYS
     assert g["satisfies"] is False and g["symmetric"] is True

@@ -229,17 +229,21 @@ def run(args: argparse.Namespace) -> int:
                 progress=ProgressBar("hinf map"),
             )
         print(f"cdpr-sym hinf: wrote {args.plot}", file=sys.stderr)
+    reasons = list(design.reasons)
+    message = None if design.holds else "does not hold: " + "; ".join(reasons)
     if args.json:
         doc = design.to_dict()
-        reasons = list(design.reasons)
         print_json(
             {
                 "status": "ok" if design.holds else "does-not-hold",
                 "holds": design.holds,
                 "reasons": reasons,
                 **doc,
+                **({} if message is None else {"message": message}),
             }
         )
     else:
         print(format_design(design))
+    if message is not None:
+        print(f"cdpr-sym hinf: {message}", file=sys.stderr)
     return 0 if design.holds else 3
