@@ -72,14 +72,14 @@ def test_huge_given_p_is_a_clear_no() -> None:
     10 x 1e616, is all of it); the numbers that overflow are null in the JSON."""
     done = _process("--P", "1e308", "0", "0", "1e308", "--json")
     assert done.returncode == 3, done.stderr
-    assert done.stderr == ""
     doc = json.loads(done.stdout)
+    assert done.stderr == f"cdpr-sym hinf: {doc['message']}\n"  # the no's line, no warning
     g = doc["given_P"]
     assert g["symmetric"] is True and g["positive_definite"] is True
     assert g["satisfies"] is False and g["residual_norm"] is None
     assert doc["riccati"]["solvable"] is True  # the design itself (Q = I) holds
     text = _process("--P", "1e308", "0", "0", "1e308")
-    assert text.returncode == 3 and "Traceback" not in text.stderr and text.stderr == ""
+    assert text.returncode == 3 and text.stderr == done.stderr  # the no's line, no warning
     assert "beyond the range of double precision" in text.stdout
 
 

@@ -351,6 +351,9 @@ def test_verify_exits_3_with_failure_table(monkeypatch, capsys: pytest.CaptureFi
     failed = {c["name"] for c in doc["checks"] if c["passed"] is False}
     assert failed == MASS_PROPERTY_FAILURES
     assert f"{len(failed)} check(s) failed on cogiro" in err
+    assert doc["status"] == "failed"  # a "no" carries its message (docs/json.md)
+    assert doc["message"].startswith(f"{len(failed)} check(s) failed on cogiro: ")
+    assert doc["message"] in err
     table = err[err.index("check(s) failed") :]
     for name in failed:
         assert any(line.startswith(name) and line.endswith("FAIL") for line in table.splitlines())

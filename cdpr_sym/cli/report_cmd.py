@@ -76,20 +76,23 @@ def run(args: argparse.Namespace) -> int:
         command=command,
     )
     failed = result.failed
+    message = None
+    if failed:
+        message = (
+            f"{len(failed)} stage(s) failed: "
+            + ", ".join(s.key for s in failed)
+            + f" (their errors are in {out / 'index.md'})"
+        )
     if args.json:
-        print_json({"status": "failed" if failed else "ok", **result.summary})
+        extra = {} if message is None else {"message": message}
+        print_json({"status": "failed" if failed else "ok", **result.summary, **extra})
     else:
         print(
             f"cdpr-sym report: wrote {out / 'index.md'} and {out / 'index.html'} "
             f"({len(result.document.sections)} stages, {len(failed)} failed, "
             f"{result.seconds:.1f} s)"
         )
-    if failed:
-        print(
-            f"cdpr-sym report: {len(failed)} stage(s) failed: "
-            + ", ".join(s.key for s in failed)
-            + f" (their errors are in {out / 'index.md'})",
-            file=sys.stderr,
-        )
+    if message is not None:
+        print(f"cdpr-sym report: {message}", file=sys.stderr)
         return 3
     return 0

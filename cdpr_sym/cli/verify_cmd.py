@@ -94,9 +94,18 @@ def run(args: argparse.Namespace) -> int:
         spec, poses=args.poses, seed=args.seed, progress=lambda done, total, _: bar(done / total)
     )
 
+    message = None
+    if report.failures:
+        names = ", ".join(check.name for check in report.failures[:5])
+        more = len(report.failures) - 5
+        names += f" and {more} more" if more > 0 else ""
+        message = f"{len(report.failures)} check(s) failed on {spec.name}: {names}"
+    elif not report.passed:
+        message = "no check could run (every reference engine is missing)"
     if args.json:
         doc = report.to_dict()
-        print_json({"status": "ok" if doc.get("passed") else "failed", **doc})
+        extra = {} if message is None else {"message": message}
+        print_json({"status": "ok" if doc.get("passed") else "failed", **doc, **extra})
     else:
         print(
             f"cdpr-sym verify {spec.name}: {len(report.checks)} checks at {report.poses} random "
@@ -114,13 +123,10 @@ def run(args: argparse.Namespace) -> int:
     for check in report.skipped:
         print(f"cdpr-sym verify: skipped {check.name}: {check.reason}", file=sys.stderr)
     if report.failures:
-        print(
-            f"cdpr-sym verify: {len(report.failures)} check(s) failed on {spec.name}:",
-            file=sys.stderr,
-        )
+        print(f"cdpr-sym verify: {message}:", file=sys.stderr)
         print(format_table(report.failures), file=sys.stderr)
         return 3
     if not report.passed:  # nothing ran: every engine missing
-        print("cdpr-sym verify: no check could run", file=sys.stderr)
+        print(f"cdpr-sym verify: {message}", file=sys.stderr)
         return 3
     return 0
