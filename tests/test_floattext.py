@@ -118,6 +118,37 @@ def test_parse_is_float_on_repr_texts_random_decimals_and_hard_cases() -> None:
     assert differ.size == 0, f"{differ.size} of {len(texts)} differ from float, e.g. {examples}"
 
 
+def test_parse_is_float_at_every_split_of_the_eight_digit_steps() -> None:
+    """The parser takes 8 fraction digits at a time while they fit in its 19: integer parts of
+    0-20 digits times fractions of 1-26 digits (runs of zeros and nines, a digit that stops a
+    step midway, fields that end at the buffer's end or at a comma), each as float() reads it."""
+    texts = []
+    for whole in (
+        "",
+        "0",
+        "7",
+        "00012",
+        "123",
+        "1234",
+        "123456789",
+        "12345678901",
+        "9" * 18,
+        "2" * 20,
+    ):
+        for frac in range(1, 27):
+            for pattern in ("1234567890", "0", "9", "0000000019"):
+                digits = (pattern * 3)[:frac]
+                texts.append(f"{whole}.{digits}")
+                texts.append(f"-{whole}.{digits}e-3")
+    row = ",".join(texts).encode()
+    got = ft.parse_rows(row, 0, len(texts), 1, slow_capacity=len(texts))
+    assert got is not None
+    want = np.array([float(t) for t in texts])
+    assert np.array_equal(got.ravel().view(np.uint64), want.view(np.uint64))
+    for text in texts[:: len(texts) // 40]:  # the field ends the buffer, no line break
+        assert ft.parse_rows(text.encode(), 0, 1, 1)[0, 0] == float(text), text
+
+
 def test_parse_rows_several_columns_line_ends_and_an_offset() -> None:
     buf = b"header\n1,2.5,-3e-2\r\n.5,5.,+7\n0,-0,1E3"
     got = ft.parse_rows(buf, buf.index(b"\n") + 1, 3, 3)

@@ -231,6 +231,25 @@ int64_t ft_format_rows(int64_t a, int64_t b, int ncols, const double *const *col
 #define FT_OK 0
 #define FT_SLOW 1
 
+/* Eight digits at once (SWAR, as in Lemire's "Number parsing at a gigabyte per second"): whether
+   the 8 bytes of v, loaded little-endian, are all ASCII digits, and their value. */
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
+#define FT_SWAR 1
+static inline int ft_eight_digits(uint64_t v) {
+  return ((v & 0xF0F0F0F0F0F0F0F0ULL) |
+          (((v + 0x0606060606060606ULL) & 0xF0F0F0F0F0F0F0F0ULL) >> 4)) == 0x3333333333333333ULL;
+}
+static inline uint64_t ft_eight_value(uint64_t v) {
+  v -= 0x3030303030303030ULL;
+  v = (v * 10) + (v >> 8); /* pairs of digits in bytes 0, 2, 4, 6 */
+  v = (((v & 0x000000FF000000FFULL) * (100 + (1000000ULL << 32))) +
+       (((v >> 16) & 0x000000FF000000FFULL) * (1 + (10000ULL << 32)))) >> 32;
+  return v & 0xFFFFFFFFULL;
+}
+#else
+#define FT_SWAR 0
+#endif
+
 /* Parse a plain decimal from p (not past end); the stop in *stop, the value in *out.
    Returns FT_OK, FT_SLOW (plain, for the caller's float()), or -1 (not a plain decimal). */
 static int ft_parse(const char *p, const char *end, const char **stop, double *out) {
@@ -246,6 +265,15 @@ static int ft_parse(const char *p, const char *end, const char **stop, double *o
   if (p < end && *p == '.') {
     p++;
     if (nd == 0) while (p < end && *p == '0') { p++; q--; any = 1; }
+#if FT_SWAR
+    while (nd <= 11 && end - p >= 8) { /* 8 more digits still fit in the 19 of w */
+      uint64_t v;
+      memcpy(&v, p, 8);
+      if (!ft_eight_digits(v)) break;
+      w = 100000000ULL * w + ft_eight_value(v);
+      nd += 8; q -= 8; p += 8; any = 1;
+    }
+#endif
     while (p < end && (unsigned)(*p - '0') < 10) {
       if (nd < 19) { w = 10 * w + (uint64_t)(*p - '0'); nd++; q--; } else many = 1;
       p++; any = 1;
