@@ -10,6 +10,10 @@ decides it (and names the error).
 from __future__ import annotations
 
 import shutil
+import signal
+import subprocess
+import sys
+import time
 import tracemalloc
 from pathlib import Path
 
@@ -175,3 +179,32 @@ def test_memory_is_bounded_by_the_block_not_the_file(solver: TensionSolver, tmp_
         tracemalloc.stop()
     assert (tmp_path / "a.csv").read_bytes() == (tmp_path / "b.csv").read_bytes()
     assert peaks[0] < 8e6 < 15e6 < peaks[1], peaks
+
+
+@needs_cc
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_during_the_block_path_leaves_the_old_output(tmp_path: Path, signum) -> None:  # noqa: ANN001
+    """SIGINT or SIGTERM while the blocks are being solved on the threads (``--method fast``
+    on 60,000 samples: seconds of work): exit 130 / 143 with one line on stderr, the old
+    output whole, no temporary file left."""
+    spec = load_robot("ipanema2")
+    move = motion.figure_eight(spec.home, width=0.5, height=0.25, duration=60.0, rate=1000.0)
+    motion.write(move, str(tmp_path / "in.csv"))
+    dst = tmp_path / "out.csv"
+    dst.write_text("old\n")
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "cdpr_sym", "tension", "ipanema2", "--method", "fast"]
+        + ["--trajectory", str(tmp_path / "in.csv"), "--out", str(dst), "--force"],
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.monotonic() + 60
+    while not [p for p in tmp_path.iterdir() if ".tmp-" in p.name]:  # the blocks have begun
+        assert proc.poll() is None and time.monotonic() < deadline, "no temporary file seen"
+        time.sleep(0.01)
+    proc.send_signal(signum)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 128 + signum, err
+    assert "Traceback" not in err and err.count("\n") == 1, err
+    assert dst.read_text() == "old\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["in.csv", "out.csv"]
