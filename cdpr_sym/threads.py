@@ -23,16 +23,67 @@ from __future__ import annotations
 import collections
 import itertools
 import os
+import queue
 import threading
 from collections.abc import Callable, Iterable, Iterator
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Future
 from typing import Any
 
 __all__ = ["thread_count", "split_range", "run_parts", "map_parts", "map_items"]
 
-_POOL: ThreadPoolExecutor | None = None
+_POOL: _DaemonPool | None = None
 _POOL_SIZE = 0
 _LOCK = threading.Lock()
+
+
+class _DaemonPool:
+    """Worker threads that run submitted calls, all started at once, as daemons.
+
+    :class:`concurrent.futures.ThreadPoolExecutor` starts its threads lazily inside
+    ``submit`` and joins them when the interpreter exits: a Ctrl-C that lands inside
+    ``submit`` can leave a thread that was started but not yet registered for the exit's
+    wake-up, and the process then hangs at exit after "interrupted" (1 in 7 tries of
+    tests/test_tension_stream.py's SIGINT test). Here every thread exists before the first
+    call, and as daemons they never hold up the exit; the callers wait for their own calls
+    (:func:`run_parts`, :func:`map_items`), so no work is cut short but on an interrupt, when
+    its results are not used.
+    """
+
+    def __init__(self, size: int) -> None:
+        self._queue: queue.SimpleQueue = queue.SimpleQueue()
+        self._threads = [
+            threading.Thread(target=self._work, name=f"cdpr-sym-{i}", daemon=True)
+            for i in range(size)
+        ]
+        for thread in self._threads:
+            thread.start()
+
+    def _work(self) -> None:
+        while True:
+            item = self._queue.get()
+            if item is None:
+                return
+            future, fn, args = item
+            if not future.set_running_or_notify_cancel():
+                continue  # cancelled before it started
+            try:
+                result = fn(*args)
+            except BaseException as exc:  # noqa: BLE001 - handed to the caller
+                future.set_exception(exc)
+            else:
+                future.set_result(result)
+            del future, fn, args, item
+
+    def submit(self, fn: Callable[..., Any], *args: Any) -> Future:
+        """``fn(*args)`` on one of the threads; its future."""
+        future: Future = Future()
+        self._queue.put((future, fn, args))
+        return future
+
+    def shutdown(self) -> None:
+        """Let every thread end once the calls before are done."""
+        for _ in self._threads:
+            self._queue.put(None)
 
 
 def thread_count(requested: int | None = None) -> int:
@@ -63,13 +114,13 @@ def split_range(n: int, threads: int, min_size: int) -> list[tuple[int, int]]:
     return list(zip(bounds[:-1], bounds[1:], strict=True))
 
 
-def _pool(size: int) -> ThreadPoolExecutor:
+def _pool(size: int) -> _DaemonPool:
     global _POOL, _POOL_SIZE
     with _LOCK:
         if _POOL is None or _POOL_SIZE < size:
             if _POOL is not None:
-                _POOL.shutdown(wait=False)
-            _POOL = ThreadPoolExecutor(size, thread_name_prefix="cdpr-sym")
+                _POOL.shutdown()
+            _POOL = _DaemonPool(size)
             _POOL_SIZE = size
         return _POOL
 

@@ -113,6 +113,20 @@ def test_fast_method_and_an_external_wrench(tmp_path: Path) -> None:
     assert got == summary and got.method == "fast"
 
 
+def test_reference_method_on_two_threads(tmp_path: Path) -> None:
+    """cvxpy + Clarabel, whose problem object a solve fills in, on two threads at once: each
+    thread solves with its own (TensionSolver.for_thread), and the bytes are the whole-file
+    path's; the clone shares the C library and the model but not the reference solver."""
+    reference = TensionSolver("ipanema2", method="reference")
+    src = write(tmp_path / "in.csv", samples(120))
+    expected, summary = whole(reference, src, tmp_path / "ref.csv")
+    got = solve_csv(reference, src, tmp_path / "out.csv", block=1500, threads=2)
+    assert (tmp_path / "out.csv").read_bytes() == expected and got == summary
+    clone = reference.for_thread()
+    assert clone.threads == 1 and clone.spec is reference.spec
+    assert clone._reference is None and reference._reference is not None
+
+
 def _no_derivatives(path: Path, data: np.ndarray) -> None:
     write(path, data[:, :7], COLUMNS[:7])
 

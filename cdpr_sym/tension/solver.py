@@ -31,6 +31,7 @@ is built (:func:`~cdpr_sym.tension.problem.check_scale`).
 
 from __future__ import annotations
 
+import copy
 from typing import Any
 
 import numpy as np
@@ -376,6 +377,18 @@ class TensionSolver:
             if not self._auto:
                 raise
             self.method = "fast"  # auto: no usable compiler after all
+
+    def for_thread(self) -> TensionSolver:
+        """A solver for one of several threads that solve at once: the same robot, objective,
+        method, C library (its batch keeps no state) and model, on one thread per call
+        (``threads = 1``), with its own reference solver (a cvxpy problem whose parameters a
+        solve sets) and its own CasADi evaluator of W and w_c. Call :meth:`prepare` first, so
+        that the C library is built once."""
+        clone = copy.copy(self)
+        clone.threads = 1
+        clone._reference = None
+        clone._cable_wrench = None
+        return clone
 
     def _solve_c(self, q: np.ndarray, qd: Any, qdd: Any, w_ext: Any) -> TensionResult:
         if self._c is None:

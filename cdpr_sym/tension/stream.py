@@ -25,11 +25,11 @@ plain decimals per line (LF or CRLF); every value within its bound; t increasing
 from __future__ import annotations
 
 import contextlib
-import copy
 import dataclasses
 import gc
 import os
 import stat
+import threading
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
@@ -117,9 +117,7 @@ def solve_csv(
         if header is None:
             return None
         solver.prepare()  # the C library now, not in several threads at once
-        worker = copy.copy(solver)  # the same library and model, one thread per block
-        worker.threads = 1
-        solve = _block_solver(worker, header, w_ext)
+        solve = _block_solver(solver, header, w_ext)
         counts = np.zeros(4, dtype=np.int64)
         first = None
         method = solver.method
@@ -211,7 +209,12 @@ def _block_solver(solver: Any, header: list[str], w_ext: np.ndarray | None) -> C
     for group, names in ((1, POSE), (2, RATES), (3, ACCELERATIONS)):
         where |= {name: (group, i) for i, name in enumerate(names)}
 
+    local = threading.local()  # a solver per thread (TensionSolver.for_thread)
+
     def solve(item: tuple[bytes, int, int, int, int]) -> _Part | None:
+        worker = getattr(local, "solver", None)
+        if worker is None:
+            worker = local.solver = solver.for_thread()
         data, end, rows, row, offset = item
         arrays = (np.empty(rows), np.empty((rows, 6)), np.empty((rows, 6)), np.empty((rows, 6)))
         targets = [
@@ -221,7 +224,7 @@ def _block_solver(solver: Any, header: list[str], w_ext: np.ndarray | None) -> C
         t, q, qd, qdd = arrays
         if got is None or (rows > 1 and not np.all(t[1:] > t[:-1])):
             return None
-        result = solver.solve(q, qd, qdd, w_ext)
+        result = worker.solve(q, qd, qdd, w_ext)
         codes = _status_codes(result).astype(np.int8)
         columns = list(_float_columns(t, result).values())
         text = floattext.format_rows(columns, 0, rows, (1, codes, STATUS_NAMES))
