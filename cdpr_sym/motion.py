@@ -37,6 +37,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from cdpr_sym.errors import InputError
+from cdpr_sym.motionfile import COLUMNS, table, write  # noqa: F401 - the file API, re-exported
 
 __all__ = [
     "KINDS",
@@ -468,59 +469,3 @@ def figure_eight(
     return _make(
         "figure-eight", "quintic", curve, np.array([0.0, 1.0]), duration, limits or Limits(), rate
     )
-
-
-# --- files ------------------------------------------------------------------------------------
-
-COLUMNS = ("t", "x", "y", "z", "theta", "phi", "psi") + tuple(
-    c + suffix for suffix in ("d", "dd") for c in ("x", "y", "z", "theta", "phi", "psi")
-)
-
-
-def table(motion: Motion) -> np.ndarray:
-    """The motion as an (N, 19) array in the column order of :data:`COLUMNS`."""
-    return np.column_stack([motion.t, motion.q, motion.qd, motion.qdd])
-
-
-def write(motion: Motion, path: str, stream=None) -> None:  # noqa: ANN001
-    """Write the motion as the trajectory file that ``tension`` and ``simulate`` read.
-
-    CSV (``t,x,...,psi,xd,...,psid,xdd,...,psidd``, each value in its shortest round-trip
-    form, so that the file holds the motion to double precision) or Parquet (one float64
-    column each) by the extension of ``path``; ``-`` writes CSV to ``stream``. Files are
-    written to a temporary name in the same folder and renamed, so a reader never sees half a
-    file.
-    """
-    from cdpr_sym.atomic import atomic_path
-
-    data = table(motion)
-    if path == "-":
-        _write_csv(data, stream)
-        return
-    with atomic_path(path, "out") as tmp:
-        if str(path).lower().endswith(".parquet"):
-            import pyarrow as pa
-            import pyarrow.parquet as pq
-
-            pq.write_table(
-                pa.table({c: data[:, k] for k, c in enumerate(COLUMNS)}), tmp, use_dictionary=False
-            )
-        else:
-            with tmp.open("w", encoding="ascii", newline="") as handle:
-                _write_csv(data, handle)
-
-
-def _write_csv(data: np.ndarray, handle) -> None:  # noqa: ANN001
-    """The header and one line per sample, every value in its shortest round-trip form
-    (pyarrow's CSV writer: the file holds the motion to double precision)."""
-    import pyarrow as pa
-    import pyarrow.csv as pacsv
-
-    sink = pa.BufferOutputStream()
-    pacsv.write_csv(
-        pa.table({c: np.ascontiguousarray(data[:, k]) for k, c in enumerate(COLUMNS)}),
-        sink,
-        pacsv.WriteOptions(include_header=False, quoting_style="none"),
-    )
-    handle.write(",".join(COLUMNS) + "\n")
-    handle.write(sink.getvalue().to_pybytes().decode("ascii"))

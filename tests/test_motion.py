@@ -239,3 +239,21 @@ def test_cli_stdout_and_bad_input(capsys) -> None:  # noqa: ANN001
         assert main(["trajectory", "ipanema1", *argv]) == 2
         err = capsys.readouterr().err
         assert text in err and "Traceback" not in err and err.count("\n") == 1
+
+
+def test_csv_by_c_and_by_pyarrow_hold_the_same_doubles(tmp_path, monkeypatch) -> None:  # noqa: ANN001
+    """motion.write formats the CSV in C (floattext) or, without a compiler, by pyarrow: the
+    texts may differ (repr's digits against pyarrow's), the doubles they hold do not, and both
+    are the motion's to the bit."""
+    from cdpr_sym import floattext
+
+    move = motion.figure_eight(np.zeros(6) + [0, 0, 1, 0, 0, 0], width=1.0, height=0.5, rate=200.0)
+    motion.write(move, str(tmp_path / "c.csv"))
+    monkeypatch.setattr(floattext, "available", lambda: False)
+    motion.write(move, str(tmp_path / "arrow.csv"))
+    exact = motion.table(move)
+    for name in ("c.csv", "arrow.csv"):
+        text = (tmp_path / name).read_text()
+        assert text.splitlines()[0] == ",".join(motion.COLUMNS)
+        values = np.array([[float(v) for v in line.split(",")] for line in text.splitlines()[1:]])
+        assert np.array_equal(values.view(np.uint64), (exact + 0.0).view(np.uint64)), name
