@@ -32,7 +32,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         epilog=(
             "Exit status: 0 every stage passed; 3 the report was written and some stage "
             "failed (its error is in the report); 2 bad input. A full report takes about 100 s "
-            "(measured on 2 cores: 95-110 s with an empty compile cache, 80 s with a warm one, "
+            "(measured on 2 cores: 100 s with an empty compile cache, 80 s with a warm one, "
             "--quick 13 s), most of it the Monte Carlo of the controllers."
         ),
     )
