@@ -38,9 +38,9 @@ import numpy as np
 
 from cdpr_sym.atomic import atomic_path
 from cdpr_sym.errors import InputError
-from cdpr_sym.tension.problem import OPTIMAL, STATUS_NAMES, status_name
+from cdpr_sym.tension.problem import STATUS_NAMES
 from cdpr_sym.tension.tensionfile import _float_columns, _status_codes
-from cdpr_sym.tension.trajectory import TrajectorySummary, status_counts
+from cdpr_sym.tension.trajectory import TrajectoryResult, TrajectorySummary
 from cdpr_sym.tension.trajfile import ACCELERATIONS, BOUND, POSE, RATES, check_columns
 
 #: Bytes of CSV text read per block (about 1,700 samples of 19 values).
@@ -56,12 +56,10 @@ class _Refused(Exception):
 @dataclasses.dataclass
 class _Part:
     text: memoryview
-    codes: np.ndarray
+    summary: TrajectorySummary
     t_first: float
     t_last: float
     end: int
-    first: tuple[float, int, str, str] | None
-    method: str
 
 
 def solve_csv(
@@ -129,9 +127,9 @@ def solve_csv(
                     if part is None or not part.t_first > t_last:
                         raise _Refused
                     out.write(part.text)
-                    counts += status_counts(part.codes)
-                    first = first or part.first
-                    method, t_last = part.method, part.t_last
+                    counts += part.summary.counts
+                    first = first or part.summary.first
+                    method, t_last = part.summary.method, part.t_last
                     if progress is not None:
                         progress(part.end / max(1, size))
                 if not counts.sum():
@@ -228,12 +226,9 @@ def _block_solver(solver: Any, header: list[str], w_ext: np.ndarray | None) -> C
         codes = _status_codes(result).astype(np.int8)
         columns = list(_float_columns(t, result).values())
         text = floattext.format_rows(columns, 0, rows, (1, codes, STATUS_NAMES))
-        bad = np.flatnonzero(codes != OPTIMAL)
-        first = None
-        if bad.size:
-            k = int(bad[0])
-            first = (float(t[k]), row + k + 2, status_name(int(codes[k])), result.reason(k))
-        return _Part(text, codes, float(t[0]), float(t[-1]), offset, first, result.method)
+        lines = np.arange(row + 2, row + 2 + rows)  # line 1 is the header
+        summary = TrajectoryResult(t, q, qd, qdd, result).summarize(lines)
+        return _Part(text, summary, float(t[0]), float(t[-1]), offset)
 
     return solve
 
